@@ -1,0 +1,115 @@
+"""Rigid-body dynamics with a momentum bias (Eq 53) and quaternion kinematics.
+
+Frames and units: quaternions ``[x, y, z, w]`` inertial to body, body rate ``omega`` in body
+axes (rad/s), torque ``M`` in body axes (N m), inertia ``I`` in body axes (kg m^2), momentum bias
+``h`` in body axes (N m s, constant in the body). Euler's equations:
+
+    I omega_dot + omega x (I omega + h) = M,        q_dot = 1/2 q (x) [omega, 0].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import least_squares
+
+from .attitude import quat_multiply, quat_normalize, relative_rotvec
+
+__all__ = [
+    "angular_acceleration",
+    "quat_derivative",
+    "torque_for",
+    "propagate_torque_free",
+    "implied_target_rate",
+]
+
+# Tolerances of the reference integrations used to define boundary data (q(-dt), qT_next, wT).
+# They are far below anything a law or the optimum can resolve.
+_COAST_RTOL = 1e-13
+_COAST_ATOL = 1e-15
+
+
+def angular_acceleration(inertia, inertia_inv, bias, omega, torque):
+    """``omega_dot = I^-1 (M - omega x (I omega + h))`` (Eq 53 solved for omega_dot)."""
+    omega = np.asarray(omega, dtype=float)
+    momentum = omega @ np.asarray(inertia).T + bias
+    return (torque - np.cross(omega, momentum)) @ np.asarray(inertia_inv).T
+
+
+def torque_for(inertia, bias, omega, omega_dot):
+    """Torque that produces ``omega_dot`` at rate ``omega`` (Eq 53 / Eq 59)."""
+    omega = np.asarray(omega, dtype=float)
+    inertia = np.asarray(inertia)
+    return omega_dot @ inertia.T + np.cross(omega, omega @ inertia.T + bias)
+
+
+def quat_derivative(q, omega):
+    """``q_dot = 1/2 q (x) [omega, 0]`` (body rate, scalar-last quaternion)."""
+    omega = np.asarray(omega, dtype=float)
+    zero = np.zeros(omega.shape[:-1] + (1,))
+    return 0.5 * quat_multiply(q, np.concatenate([omega, zero], axis=-1))
+
+
+def _coast_rhs(inertia, inertia_inv, bias):
+    def rhs(_t, y):
+        q, w = y[:4], y[4:]
+        return np.concatenate(
+            [quat_derivative(q, w), angular_acceleration(inertia, inertia_inv, bias, w, 0.0)]
+        )
+
+    return rhs
+
+
+def propagate_torque_free(q, omega, inertia, bias, duration):
+    """Torque-free motion from ``(q, omega)`` over ``duration`` seconds (negative: backwards).
+
+    Returns ``(q_end, omega_end)``. Integrated with DOP853 at rtol 1e-13.
+    """
+    inertia = np.asarray(inertia, dtype=float)
+    y0 = np.concatenate([quat_normalize(q), np.asarray(omega, dtype=float)])
+    if duration == 0:
+        return y0[:4].copy(), y0[4:].copy()
+    sol = solve_ivp(
+        _coast_rhs(inertia, np.linalg.inv(inertia), np.asarray(bias, dtype=float)),
+        (0.0, float(duration)),
+        y0,
+        method="DOP853",
+        rtol=_COAST_RTOL,
+        atol=_COAST_ATOL,
+    )
+    if not sol.success:  # pragma: no cover - a torque-free coast cannot be stiff
+        raise RuntimeError(f"torque-free propagation failed: {sol.message}")
+    y = sol.y[:, -1]
+    return quat_normalize(y[:4]), y[4:]
+
+
+def implied_target_rate(qT, qT_next, inertia, bias, dt):
+    """Body rate at T whose torque-free motion carries ``qT`` to ``qT_next`` in ``dt`` seconds.
+
+    For a spherical body without bias the rate is constant in body axes and the answer is the
+    closed form ``log(qT^-1 qT_next)/dt``; that is also the starting guess of a Gauss-Newton
+    root-find for the general body (NOTES section 4).
+
+    Returns
+    -------
+    omega : ndarray, shape (3,)
+        Body rate at T in rad/s.
+    """
+    inertia = np.asarray(inertia, dtype=float)
+    bias = np.asarray(bias, dtype=float)
+    guess = relative_rotvec(qT, qT_next) / dt
+    spherical = np.allclose(inertia, inertia[0, 0] * np.eye(3), rtol=0, atol=0) and not np.any(bias)
+    if spherical:
+        return guess
+
+    def residual(w):
+        q_end, _ = propagate_torque_free(qT, w, inertia, bias, dt)
+        return relative_rotvec(qT_next, q_end)
+
+    sol = least_squares(residual, guess, xtol=1e-15, ftol=1e-15, gtol=1e-15, method="lm")
+    if np.max(np.abs(sol.fun)) > 1e-10:
+        raise ValueError(
+            "no torque-free motion reaches qT_next from qT in one sample period "
+            f"(residual {np.max(np.abs(sol.fun)):.2e} rad)"
+        )
+    return sol.x
