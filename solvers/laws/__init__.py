@@ -1,0 +1,86 @@
+"""Closed-loop slew laws behind one small interface.
+
+Contract of a law (in the spirit of scipy's ``OdeSolver``)
+----------------------------------------------------------
+A law is constructed from a :class:`~solvers.case.Case` and keyword options. The simulator then
+
+1. asks :meth:`SlewLaw.update_times` for the sorted times in ``[0, T)`` at which the law takes a
+   measurement; the first is 0. The simulator integrates the rigid body separately over each
+   segment between consecutive update times (and ``T``), so a law's command only has to be
+   smooth *within* a segment;
+2. at each update time calls :meth:`SlewLaw.update` with the measured attitude (and, for a law
+   with ``uses_rate = True``, the measured body rate; attitude-only laws receive ``None``);
+3. during the segment calls :meth:`SlewLaw.command` with the time and the true state and
+   applies the returned torque. The command also returns the desired body rate and angular
+   acceleration where the law has them (``None`` otherwise), for the paper's Figs 9-12.
+
+A law raises :class:`LawDiverged` when its guidance becomes undefined (the rotation vector
+reaches the 2 pi singularity of Eq 3, or non-finite values); the simulator turns that into a
+result with status ``"diverged"`` and the time it happened, never a NaN in a table.
+
+Conventions: quaternions ``[x, y, z, w]`` inertial to body, rates and torques in body axes,
+SI units (see :mod:`solvers.attitude`).
+"""
+
+from __future__ import annotations
+
+import difflib
+
+
+class LawDiverged(RuntimeError):
+    """The law's guidance is undefined from time ``t`` on (message says why)."""
+
+    def __init__(self, t: float, message: str):
+        super().__init__(f"t = {t:.6g} s: {message}")
+        self.t = float(t)
+        self.reason = message
+
+
+class SlewLaw:
+    """Base class of the closed-loop laws; see the module docstring for the contract."""
+
+    name: str = ""
+    uses_rate: bool = False
+
+    def __init__(self, case, **options):
+        self.case = case
+        if options:
+            raise TypeError(
+                f"law {self.name!r} got unknown option(s) {sorted(options)}"
+            )
+
+    def update_times(self):
+        raise NotImplementedError
+
+    def update(self, t, q_measured, w_measured=None):
+        raise NotImplementedError
+
+    def command(self, t, q, w):
+        raise NotImplementedError
+
+    def options(self) -> dict:
+        """Options that change the law's output (recorded in results files)."""
+        return {}
+
+
+def _registry():
+    from .lagrange import LagrangeLaw
+    from .osculating import OsculatingLaw
+
+    return {cls.name: cls for cls in (LagrangeLaw, OsculatingLaw)}
+
+
+LAW_NAMES = ("lagrange", "osculating")
+
+
+def get_law(name: str):
+    """Law class by name; an unknown name raises ``ValueError`` listing the valid ones."""
+    table = _registry()
+    if name not in table:
+        close = difflib.get_close_matches(name, table, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(f"unknown law {name!r}{hint} valid laws: {', '.join(sorted(table))}")
+    return table[name]
+
+
+__all__ = ["SlewLaw", "LawDiverged", "get_law", "LAW_NAMES"]

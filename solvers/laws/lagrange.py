@@ -1,0 +1,155 @@
+"""The paper's hybrid closed loop: 4-point Lagrange guidance from attitude measurements only.
+
+At each measurement k (time ``t_k = k dt``) a cubic of the rotation vector is fitted through
+the attitudes ``q(t_k - dt)``, ``q(t_k)``, ``qT`` and ``qT_next`` at ``t_k - dt, t_k, T, T + dt``,
+all expressed as rotation vectors in the frame of measurement k, ``q = q_k (x) exp(phi)``
+(Eqs 56-58; ``phi_{k|k} = 0``). Between measurements k and k+1 the torque is the feedforward
+of Eq 59 along that cubic, with the *desired* rate and acceleration
+``w_hat = f(phi_hat, phi_hat')``, ``w_hat' = g(phi_hat, phi_hat', phi_hat'')`` (Eqs 3-4); the
+measured rate is never used. At k = 0 the earlier measurement is the attitude the body had
+dt before the start, coasting torque-free from (q0, w0) (NOTES section 4).
+
+Branch continuity (NOTES section 4): ``phi_{k|N}`` is chosen at each update as the branch
+``phi + 2 pi n u`` nearest to the previous update's value (principal at k = 0), and
+``phi_{k|N+1}`` (the target at T + dt) as the branch nearest ``phi_{k|N}``. With the principal
+branch only, the slew reverses when the remaining angle passes 180 degrees.
+
+The functions :func:`lagrange_plan` and :func:`lagrange_command` are vectorised over a leading
+case axis so that a batch of cases can share one code path with the per-case law.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..attitude import accel_from_rotvec, rate_from_rotvec, relative_rotvec
+from ..dynamics import torque_for
+from ..polynomials import lagrange_tilde_basis
+from . import LawDiverged, SlewLaw
+
+__all__ = ["LagrangeLaw", "lagrange_plan", "lagrange_command"]
+
+# J_r (Eq 3) is singular at |phi| = 2 pi; guidance that needs a rotation vector this close to it
+# is reported as diverged rather than producing enormous torques.
+DIVERGENCE_ANGLE = 2 * np.pi - 0.05
+
+
+def lagrange_plan(q_k, q_prev, qT, qT_next, dt, reference=None):
+    """Control values of the cubic for the segment after measurement k (Eqs 28-29, 56).
+
+    Parameters
+    ----------
+    q_k, q_prev : array_like, shape (..., 4)
+        Measured attitudes at t_k and t_k - dt ([x, y, z, w], inertial to body).
+    qT, qT_next : array_like, shape (..., 4)
+        Target attitudes at T and T + dt.
+    dt : float
+        Sample period (s).
+    reference : array_like, shape (..., 3), optional
+        ``phi_{k-1|N}`` from the previous update, for branch continuity; ``None`` at k = 0.
+
+    Returns
+    -------
+    dphi_k, phi_N, dphi_N : ndarray, shape (..., 3)
+        Backward difference ``delta phi_{k|k}`` (rad/s), target rotation vector
+        ``phi_{k|N}`` (rad) and forward difference ``delta phi_{k|N}`` (rad/s), all in the
+        frame of measurement k.
+    """
+    phi_minus = relative_rotvec(q_k, q_prev)
+    phi_N = relative_rotvec(q_k, qT, reference)
+    phi_plus = relative_rotvec(q_k, qT_next, phi_N)
+    return -phi_minus / dt, phi_N, (phi_plus - phi_N) / dt
+
+
+def lagrange_command(s, remaining, dt, plan, inertia, bias):
+    """Desired rotation vector, rate, acceleration and torque at local time ``s`` (Eqs 56-59).
+
+    Parameters
+    ----------
+    s : array_like, shape (...)
+        Time since the current measurement, ``0 <= s <= dt`` (s).
+    remaining : array_like, shape (...)
+        ``T - t_k``, time from the current measurement to the end of the slew (s).
+    dt : float
+        Sample period (s).
+    plan : tuple of ndarray, shape (..., 3)
+        Output of :func:`lagrange_plan`.
+    inertia : ndarray, shape (..., 3, 3); bias : ndarray, shape (..., 3)
+        Body inertia (kg m^2) and momentum bias (N m s), body axes.
+
+    Returns
+    -------
+    torque, w_hat, w_hat_dot, phi_hat : ndarray, shape (..., 3)
+        Commanded torque (N m), desired body rate (rad/s) and acceleration (rad/s^2), and the
+        desired rotation vector relative to measurement k (rad).
+    """
+    dphi_k, phi_N, dphi_N = plan
+    value, first, second = lagrange_tilde_basis(s, remaining, dt)
+    # phi_{k|k} = 0, so the p~0 term of Eq 56 vanishes; basis rows are [p~0, r~0, p~T, r~T]
+    phi = dphi_k * value[1][..., None] + phi_N * value[2][..., None] + dphi_N * value[3][..., None]
+    phi_d = dphi_k * first[1][..., None] + phi_N * first[2][..., None] + dphi_N * first[3][..., None]
+    phi_dd = (
+        dphi_k * second[1][..., None] + phi_N * second[2][..., None] + dphi_N * second[3][..., None]
+    )
+    w_hat = rate_from_rotvec(phi, phi_d)
+    w_hat_dot = accel_from_rotvec(phi, phi_d, phi_dd)
+    inertia = np.asarray(inertia)
+    momentum = np.einsum("...ij,...j->...i", inertia, w_hat) + bias
+    torque = np.einsum("...ij,...j->...i", inertia, w_hat_dot) + np.cross(w_hat, momentum)
+    return torque, w_hat, w_hat_dot, phi
+
+
+class LagrangeLaw(SlewLaw):
+    """Hybrid closed loop of Eqs 56-59: attitude measurements every dt, feedforward torque.
+
+    Parameters
+    ----------
+    case : Case
+        The slew. Uses ``qT``, ``qT_next``, ``sample_period``, ``duration``, inertia and bias;
+        never ``w0`` or ``wT``.
+    q_before : array_like, shape (4,), optional
+        The measurement at t = -dt. Default: ``case.q_before`` (torque-free backward coast).
+    """
+
+    name = "lagrange"
+    uses_rate = False
+
+    def __init__(self, case, q_before=None):
+        super().__init__(case)
+        self._q_prev = np.asarray(case.q_before if q_before is None else q_before, dtype=float)
+        self._reference = None
+        self._plan = None
+        self._t_k = 0.0
+
+    def update_times(self):
+        return np.arange(self.case.n_samples) * self.case.sample_period
+
+    def update(self, t, q_measured, w_measured=None):
+        case = self.case
+        plan = lagrange_plan(q_measured, self._q_prev, case.qT, case.qT_next,
+                             case.sample_period, self._reference)
+        angle = float(np.linalg.norm(plan[1]))
+        if not np.all(np.isfinite(np.concatenate(plan))):
+            raise LawDiverged(t, "non-finite rotation vector")
+        if angle > DIVERGENCE_ANGLE:
+            raise LawDiverged(
+                t, f"target rotation vector reached {np.degrees(angle):.1f} deg (near 360 deg)"
+            )
+        self._plan = plan
+        self._reference = plan[1]
+        self._q_prev = np.asarray(q_measured, dtype=float)
+        self._t_k = float(t)
+
+    def command(self, t, q, w):
+        case = self.case
+        s = np.asarray(t, dtype=float) - self._t_k
+        torque, w_hat, w_hat_dot, _ = lagrange_command(
+            s, case.duration - self._t_k, case.sample_period, self._plan, case.inertia,
+            case.momentum_bias,
+        )
+        return torque, w_hat, w_hat_dot
+
+    @property
+    def target_rotvec(self):
+        """``phi_{k|N}`` of the latest update (rad, frame of that measurement)."""
+        return self._reference

@@ -1,0 +1,121 @@
+"""The continuous 2-point osculating law (Eq 1), which feeds back the measured body rate.
+
+At every instant the commanded body angular acceleration is the initial second derivative of
+the cubic (Hermite) rotation vector that leaves the current attitude with the current rate and
+arrives at the target with the target rate at T:
+
+    w_bar' = phi'' = 2 (3 phi_T - (2 w + phi_T') (T - t)) / (T - t)^2            (Eq 1)
+
+with ``phi_T`` the target rotation vector relative to the current attitude
+(``qT = q (x) exp(phi_T)``) and ``phi_T' = J_r(phi_T)^-1 wT`` its rate on arrival. The torque is
+``M = I w_bar' + w x (I w + h)`` with the measured (true) state, so the body follows the command
+exactly.
+
+Eq 1 is singular at t = T. The feedback runs to ``T - eps`` (``terminal_margin``); there the last
+osculating cubic is frozen and followed open loop to T, with the feedforward torque of its
+desired rate and acceleration (NOTES section 4). The resulting terminal error is reported by
+the simulator.
+
+Branch continuity: ``phi_T`` is taken at each sample time ``k dt`` as the branch nearest its
+previous value (principal at t = 0), and within a sample period as the branch nearest that.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..attitude import (
+    accel_from_rotvec,
+    rate_from_rotvec,
+    relative_rotvec,
+    rotvec_rate_from_rate,
+)
+from ..dynamics import torque_for
+from ..polynomials import hermite_basis
+from . import LawDiverged, SlewLaw
+
+__all__ = ["OsculatingLaw", "osculating_acceleration"]
+
+DIVERGENCE_ANGLE = 2 * np.pi - 0.05
+
+
+def osculating_acceleration(phi_T, w, wT, remaining):
+    """Commanded body acceleration of Eq 1 (rad/s^2, body axes), vectorised.
+
+    Parameters
+    ----------
+    phi_T : array_like, shape (..., 3)
+        Target rotation vector relative to the current attitude (rad).
+    w : array_like, shape (..., 3)
+        Current body rate (rad/s). wT : target body rate at T (rad/s).
+    remaining : array_like, shape (...)
+        ``T - t`` (s), positive.
+    """
+    phi_T_dot = rotvec_rate_from_rate(phi_T, wT)
+    tau = np.asarray(remaining, dtype=float)[..., None]
+    return 2.0 * (3.0 * phi_T - (2.0 * np.asarray(w) + phi_T_dot) * tau) / tau**2
+
+
+class OsculatingLaw(SlewLaw):
+    """Eq 1 in continuous feedback to ``T - terminal_margin``, then its last cubic open loop.
+
+    Parameters
+    ----------
+    case : Case
+        Uses ``qT``, ``wT``, ``duration``, ``sample_period`` (branch bookkeeping only), inertia
+        and bias.
+    terminal_margin : float, optional
+        ``eps`` in seconds. Default ``min(dt, T/100)``.
+    """
+
+    name = "osculating"
+    uses_rate = True
+
+    def __init__(self, case, terminal_margin=None):
+        super().__init__(case)
+        if terminal_margin is None:
+            terminal_margin = min(case.sample_period, case.duration / 100.0)
+        if not 0 < terminal_margin < case.duration:
+            raise ValueError(f"terminal_margin must be in (0, T), got {terminal_margin}")
+        self.terminal_margin = float(terminal_margin)
+        self._reference = None
+        self._frozen = None  # (t_switch, q_switch, plan) once open loop
+
+    def options(self):
+        return {"terminal_margin": self.terminal_margin}
+
+    def update_times(self):
+        case = self.case
+        t_switch = case.duration - self.terminal_margin
+        times = np.arange(case.n_samples) * case.sample_period
+        times = times[times < t_switch - 1e-12]
+        return np.append(times, t_switch)
+
+    def update(self, t, q_measured, w_measured=None):
+        case = self.case
+        phi_T = relative_rotvec(q_measured, case.qT, self._reference)
+        if np.linalg.norm(phi_T) > DIVERGENCE_ANGLE:
+            raise LawDiverged(t, "target rotation vector reached 360 deg")
+        self._reference = phi_T
+        if t >= case.duration - self.terminal_margin - 1e-12:
+            # freeze the osculating cubic from the current state (NOTES section 4)
+            phi_T_dot = rotvec_rate_from_rate(phi_T, case.wT)
+            self._frozen = (float(t), np.asarray(q_measured, dtype=float),
+                            (np.asarray(w_measured, dtype=float), phi_T, phi_T_dot))
+
+    def command(self, t, q, w):
+        case = self.case
+        if self._frozen is None:
+            phi_T = relative_rotvec(q, case.qT, self._reference)
+            w_dot = osculating_acceleration(phi_T, w, case.wT, case.duration - np.asarray(t))
+            return torque_for(case.inertia, case.momentum_bias, w, w_dot), None, None
+        t_switch, _, (w_s, phi_T, phi_T_dot) = self._frozen
+        value, first, second = hermite_basis(np.asarray(t) - t_switch, case.duration - t_switch)
+        # phi(0) = 0 and phi'(0) = w_s (J_r(0) = I)
+        phi = w_s * value[1][..., None] + phi_T * value[2][..., None] + phi_T_dot * value[3][..., None]
+        phi_d = w_s * first[1][..., None] + phi_T * first[2][..., None] + phi_T_dot * first[3][..., None]
+        phi_dd = (w_s * second[1][..., None] + phi_T * second[2][..., None]
+                  + phi_T_dot * second[3][..., None])
+        w_hat = rate_from_rotvec(phi, phi_d)
+        w_hat_dot = accel_from_rotvec(phi, phi_d, phi_dd)
+        return torque_for(case.inertia, case.momentum_bias, w_hat, w_hat_dot), w_hat, w_hat_dot

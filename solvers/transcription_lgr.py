@@ -1,0 +1,253 @@
+"""Legendre-Gauss-Radau direct collocation of the minimum-torque slew (CasADi, built once).
+
+Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rate ``omega`` in
+body axes; ``q_dot = 1/2 q (x) [omega, 0]``; Euler ``I omega_dot + omega x (I omega + h) = M``.
+
+Nondimensionalisation (so that one NLP serves every case and IPOPT sees O(1) numbers)
+------------------------------------------------------------------------------------
+Time ``t = T tau`` with ``tau`` in [0, 1]; inertia scale ``I_c = trace(I)/3``. The scaled
+variables are
+
+* ``W = T omega`` (rad per slew), ``U = M T^2 / I_c``, ``In = I / I_c``, ``Hn = h T / I_c``,
+
+and the equations become ``dq/dtau = 1/2 q (x) [W, 0]``,
+``In dW/dtau + W x (In W + Hn) = U``, ``J = I_c^2 / T^3 * integral_0^1 U.U dtau``.
+The duration T therefore enters the NLP only through the scaled parameters; all of
+``In, Hn, q0, W0, qT (signed), WT`` are NLP *parameters* (``nlpsol`` ``p``), so the NLP of a given
+mesh is built once and reused for every start and every case.
+
+Transcription
+-------------
+Uniform mesh of ``N`` intervals, on each interval the state is a polynomial of degree ``d``
+through the interval start and the ``d`` Radau IIA points (``casadi.collocation_points(d,
+'radau')``, last point = interval end, shared with the next interval). The torque is the degree
+``d - 1`` polynomial through the ``d`` collocation points (it is discontinuous at mesh points and
+extrapolated to an interval's start). The Euler equation is collocated in implicit form
+(``In * dW/dtau + ... - U = 0``), so no inverse inertia is needed. The cost uses the Radau
+quadrature on the collocation points, which is exact for the degree ``2d - 2`` integrand ``U.U``.
+
+Quaternion norm: the quaternion is a 4-component state and its norm is *not* constrained. The
+exact kinematics conserve ``|q|``; Radau IIA collocation conserves it to the discretisation
+error only (it damps it by ``O(h^(2d-1))`` per interval), which vanishes under mesh refinement
+and is reported. Constraining ``|q| = 1`` at mesh points as well would over-determine the
+collocation equations (the state is already fixed by ``q0`` and the controls). For the same
+reason the terminal attitude constraint is the *vector part* of ``qT_s^-1 (x) q(T)`` = 0
+(3 equations, which fix the attitude but leave the norm free) plus the inequality
+"scalar part >= 0" that selects the sign ``qT_s = +qT`` or ``-qT`` (the two signs are distinct
+local problems: reaching ``-qT`` from ``q0`` means one more half-turn in quaternion space).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["LGRTranscription", "get_lgr", "lagrange_basis_matrix", "scaled_parameters"]
+
+
+def lagrange_basis_matrix(nodes, x):
+    """Matrix ``L[i, j] = l_j(x_i)`` of the Lagrange basis on ``nodes`` evaluated at ``x``."""
+    nodes = np.asarray(nodes, dtype=float)
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    L = np.ones((x.size, nodes.size))
+    for j, xj in enumerate(nodes):
+        for m, xm in enumerate(nodes):
+            if m != j:
+                L[:, j] *= (x - xm) / (xj - xm)
+    return L
+
+
+def scaled_parameters(inertia, bias, duration, q0, w0, qT_signed, wT):
+    """Parameter vector ``p`` of the scaled NLP (see module docstring) and the scale ``I_c``."""
+    inertia = np.asarray(inertia, dtype=float)
+    ic = float(np.trace(inertia) / 3.0)
+    T = float(duration)
+    p = np.concatenate([
+        (inertia / ic).ravel(),
+        np.asarray(bias, dtype=float) * T / ic,
+        np.asarray(q0, dtype=float),
+        np.asarray(w0, dtype=float) * T,
+        np.asarray(qT_signed, dtype=float),
+        np.asarray(wT, dtype=float) * T,
+    ])
+    return p, ic
+
+
+def _qmul(p, q):
+    # Hamilton product, scalar last (same formula as solvers.attitude.quat_multiply)
+    pv, pw = p[:3], p[3]
+    qv, qw = q[:3], q[3]
+    vec = pw * qv + qw * pv + ca.cross(pv, qv)
+    return ca.vertcat(vec, pw * qw - ca.dot(pv, qv))
+
+
+N_PARAMS = 9 + 3 + 4 + 3 + 4 + 3
+
+
+@dataclasses.dataclass
+class LGRTranscription:
+    """One built LGR NLP (mesh ``N`` intervals, degree ``d``) and the helpers to use it.
+
+    Decision vector layout: states ``S`` (7, N d + 1) column-major (state node ``k d + j`` is
+    interval ``k``, point ``j`` in 0..d), then controls ``U`` (3, N d) (interval ``k``,
+    collocation point ``r`` in 1..d at column ``k d + r - 1``).
+    """
+
+    N: int
+    degree: int
+    solver: ca.Function
+    tau_colloc: np.ndarray  # (d,) Radau IIA points in (0, 1]
+    quad_weights: np.ndarray  # (d,) on [0, 1]
+    lbg: np.ndarray
+    ubg: np.ndarray
+    ipopt_options: dict
+
+    @property
+    def n_state_nodes(self) -> int:
+        return self.N * self.degree + 1
+
+    @property
+    def n_controls(self) -> int:
+        return self.N * self.degree
+
+    def node_times(self) -> np.ndarray:
+        """Scaled times (in [0, 1]) of the state nodes."""
+        h = 1.0 / self.N
+        pts = np.concatenate([[0.0], self.tau_colloc])
+        t = [k * h + h * pts[:-1] for k in range(self.N)]
+        return np.concatenate(t + [np.array([1.0])])
+
+    def control_times(self) -> np.ndarray:
+        h = 1.0 / self.N
+        return np.concatenate([k * h + h * self.tau_colloc for k in range(self.N)])
+
+    def pack(self, S, U) -> np.ndarray:
+        return np.concatenate([np.asarray(S, float).ravel(order="F"),
+                               np.asarray(U, float).ravel(order="F")])
+
+    def unpack(self, x):
+        x = np.asarray(x, dtype=float).ravel()
+        ns = 7 * self.n_state_nodes
+        S = x[:ns].reshape((7, self.n_state_nodes), order="F")
+        U = x[ns:].reshape((3, self.n_controls), order="F")
+        return S, U
+
+    def evaluate(self, x, tau):
+        """Collocation polynomials of the solution ``x`` at scaled times ``tau``.
+
+        Returns ``(S, U)``, states (7, n) and controls (3, n); at a mesh point the state is
+        continuous and the control is taken from the interval to the right (the last point
+        from the last interval).
+        """
+        S, U = self.unpack(x)
+        tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, 1.0)
+        d, N, h = self.degree, self.N, 1.0 / self.N
+        k = np.minimum((tau / h).astype(int), N - 1)
+        s = tau / h - k
+        pts = np.concatenate([[0.0], self.tau_colloc])
+        Sout = np.empty((7, tau.size))
+        Uout = np.empty((3, tau.size))
+        for kk in np.unique(k):
+            m = k == kk
+            Ls = lagrange_basis_matrix(pts, s[m])
+            Lu = lagrange_basis_matrix(self.tau_colloc, s[m])
+            Sout[:, m] = S[:, kk * d: kk * d + d + 1] @ Ls.T
+            Uout[:, m] = U[:, kk * d: kk * d + d] @ Lu.T
+        return Sout, Uout
+
+    def control_polynomial(self, x, interval):
+        """``(nodes, values)`` of the torque polynomial on one interval (scaled units)."""
+        _, U = self.unpack(x)
+        d = self.degree
+        return self.tau_colloc.copy(), U[:, interval * d: interval * d + d]
+
+    def scaled_cost(self, x) -> float:
+        _, U = self.unpack(x)
+        w = np.tile(self.quad_weights, self.N) / self.N
+        return float(np.sum(w * np.sum(U * U, axis=0)))
+
+
+def _build(N: int, degree: int, ipopt_options: dict) -> LGRTranscription:
+    d = int(degree)
+    tau = np.array(ca.collocation_points(d, "radau"), dtype=float)
+    pts = np.concatenate([[0.0], tau])
+    # derivative matrix: C[j, r] = l_j'(tau_r) for the state basis on pts, r = 1..d
+    C = np.zeros((d + 1, d))
+    for j in range(d + 1):
+        coeffs = np.poly1d([1.0])
+        for m in range(d + 1):
+            if m != j:
+                coeffs *= np.poly1d([1.0, -pts[m]]) / (pts[j] - pts[m])
+        C[j, :] = np.polyder(coeffs)(tau)
+    # quadrature weights on the collocation points
+    B = np.zeros(d)
+    for r in range(d):
+        coeffs = np.poly1d([1.0])
+        for m in range(d):
+            if m != r:
+                coeffs *= np.poly1d([1.0, -tau[m]]) / (tau[r] - tau[m])
+        P = np.polyint(coeffs)
+        B[r] = P(1.0) - P(0.0)
+
+    n_nodes = N * d + 1
+    n_ctrl = N * d
+    x = ca.SX.sym("x", 7 * n_nodes + 3 * n_ctrl)
+    p = ca.SX.sym("p", N_PARAMS)
+    In = ca.reshape(p[0:9], 3, 3)  # symmetric, order irrelevant
+    Hn = p[9:12]
+    q0, W0 = p[12:16], p[16:19]
+    qTs, WT = p[19:23], p[23:26]
+    S = ca.reshape(x[: 7 * n_nodes], 7, n_nodes)
+    U = ca.reshape(x[7 * n_nodes:], 3, n_ctrl)
+    h = 1.0 / N
+
+    g, lbg, ubg = [], [], []
+
+    def eq(expr):
+        g.append(expr)
+        lbg.extend([0.0] * expr.shape[0])
+        ubg.extend([0.0] * expr.shape[0])
+
+    eq(S[0:4, 0] - q0)
+    eq(S[4:7, 0] - W0)
+    J = 0
+    for k in range(N):
+        Sk = S[:, k * d: k * d + d + 1]
+        for r in range(d):
+            col = k * d + r + 1
+            deriv = ca.mtimes(Sk, ca.DM(C[:, r])) / h
+            q, W = S[0:4, col], S[4:7, col]
+            u = U[:, k * d + r]
+            eq(deriv[0:4] - 0.5 * _qmul(q, ca.vertcat(W, 0)))
+            eq(ca.mtimes(In, deriv[4:7]) + ca.cross(W, ca.mtimes(In, W) + Hn) - u)
+            J = J + h * B[r] * ca.dot(u, u)
+    qf, Wf = S[0:4, -1], S[4:7, -1]
+    rel = _qmul(ca.vertcat(-qTs[0:3], qTs[3]), qf)
+    eq(rel[0:3])
+    eq(Wf - WT)
+    g.append(rel[3])
+    lbg.append(0.0)
+    ubg.append(ca.inf)
+
+    nlp = {"x": x, "p": p, "f": J, "g": ca.vertcat(*g)}
+    opts = {"print_time": False, "ipopt": dict(ipopt_options)}
+    solver = ca.nlpsol(f"lgr_N{N}_d{d}", "ipopt", nlp, opts)
+    return LGRTranscription(N, d, solver, tau, B, np.array(lbg), np.array(ubg),
+                            dict(ipopt_options))
+
+
+_CACHE: dict = {}
+
+
+def get_lgr(N: int, degree: int, ipopt_options: dict) -> LGRTranscription:
+    """The LGR NLP for ``(N, degree, ipopt_options)``, built on first use and cached in-process.
+
+    The cache is an explicit, private dict keyed by the mesh and the (hashable) IPOPT options;
+    it holds only compiled NLP structure, never case data.
+    """
+    key = (int(N), int(degree), tuple(sorted(ipopt_options.items())))
+    if key not in _CACHE:
+        _CACHE[key] = _build(int(N), int(degree), ipopt_options)
+    return _CACHE[key]
