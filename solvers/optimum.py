@@ -1,0 +1,504 @@
+"""The certified minimum-torque optimum of a fixed-time slew (CasADi / IPOPT).
+
+Problem (paper Eqs 52, 53; NOTES sections 4, 5)::
+
+    min J = integral_0^T M.M dt          (no 1/2; N m, s)
+    I omega_dot + omega x (I omega + h) = M,    q_dot = 1/2 q (x) [omega, 0]
+    q(0) = q0, omega(0) = w0, q(T) = +-qT (same attitude), omega(T) = wT,  T fixed.
+
+Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rate in body axes
+(rad/s internally; deg and deg/s in the reported errors); attitudes compared by eigen-angle.
+
+The problem has several local minima (the two quaternion signs of the target and the number
+of turns about the way), so :func:`solve_optimum` is a *global search*: it solves the
+Legendre-Gauss-Radau NLP of :mod:`solvers.transcription_lgr` (built once per mesh and reused)
+from several initial guesses for both target signs, plus optional warm starts from the laws'
+closed-loop trajectories, keeps every distinct local optimum, and certifies the best one by
+
+1. mesh refinement (N doubled until J* changes by less than ``mesh_tol`` relative);
+2. re-integration of the optimal torque polynomial with scipy DOP853 (rtol 1e-12) through
+   :mod:`solvers.dynamics`, i.e. independently of the CasADi expressions: terminal attitude and
+   rate errors, and the re-integrated J;
+3. a second, independent transcription (Hermite-Simpson, :mod:`solvers.transcription_hs`,
+   two meshes with Richardson extrapolation) that must agree with J*.
+
+IPOPT failures are results (``status`` / ``message``), never exceptions, and a start that did
+not converge is never reported as the optimum.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .attitude import eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
+from .case import Case
+from .dynamics import angular_acceleration, quat_derivative, torque_for
+from .transcription_hs import get_hs
+from .transcription_lgr import get_lgr, lagrange_basis_matrix, scaled_parameters
+
+__all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "initial_guesses"]
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimumOptions:
+    """Options of :func:`solve_optimum` (hashable; :meth:`as_dict` is used as a cache key).
+
+    Attributes
+    ----------
+    mesh_intervals, degree : int
+        LGR mesh of the search (uniform, ``mesh_intervals`` intervals of ``degree`` Radau points).
+    ipopt_tol : float
+        IPOPT ``tol`` on the scaled NLP.
+    max_iter : int
+        IPOPT iteration limit per solve.
+    max_solve_seconds : float
+        IPOPT ``max_wall_time`` per solve (s).
+    search : bool
+        Global search (all guesses, both signs). If False only the slerp guess towards the
+        target quaternion *as given* is solved.
+    windings : tuple of int
+        Eigen-axis guesses turn ``theta + 2 pi m`` about the eigen-axis for each ``m``
+        (``theta`` principal in [0, pi]; odd ``m`` reach ``-qT``).
+    refine : bool
+        Mesh refinement of the best optimum (required for ``status == "certified"``).
+    mesh_tol : float
+        Relative change of J* between two meshes that ends the refinement.
+    max_refinements : int
+        At most this many doublings of the mesh.
+    resim_tol : float
+        Relative agreement required between re-integrated J and J*.
+    terminal_tol_deg, rate_tol_deg_s : float
+        Re-integrated terminal attitude (eigen-angle, deg) and rate (deg/s) errors allowed.
+    second_transcription : bool
+        Run the Hermite-Simpson cross-check (required for ``"certified"``).
+    hs_intervals : int
+        Finer Hermite-Simpson mesh (the coarser one is half of it).
+    second_tol : float
+        Relative agreement required between the Hermite-Simpson J and J*.
+    distinct_tol : float
+        Two optima of the same sign are the same if their J agree to this relative tolerance.
+    """
+
+    mesh_intervals: int = 20
+    degree: int = 5
+    ipopt_tol: float = 1e-12
+    max_iter: int = 1000
+    max_solve_seconds: float = 120.0
+    search: bool = True
+    windings: tuple = (-2, -1, 0, 1, 2)
+    refine: bool = True
+    mesh_tol: float = 1e-9
+    max_refinements: int = 4
+    resim_tol: float = 1e-7
+    terminal_tol_deg: float = 1e-6
+    rate_tol_deg_s: float = 1e-6
+    second_transcription: bool = True
+    hs_intervals: int = 800
+    second_tol: float = 1e-7
+    distinct_tol: float = 1e-6
+
+    def as_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["windings"] = list(self.windings)
+        return d
+
+    def ipopt_options(self) -> dict:
+        return {
+            "print_level": 0,
+            "sb": "yes",
+            "tol": float(self.ipopt_tol),
+            "max_iter": int(self.max_iter),
+            "max_wall_time": float(self.max_solve_seconds),
+            "linear_solver": "mumps",
+        }
+
+
+@dataclasses.dataclass
+class OptimumResult:
+    """Outcome of :func:`solve_optimum`.
+
+    ``status`` is ``"certified"`` (every check passed), ``"unconverged"`` (an optimum was found
+    but a certification check failed or was switched off; see ``message``) or ``"failed"`` (no
+    start converged; ``J`` is nan). ``J`` in N^2 m^2 s, ``sign`` is +1 if the optimum ends on
+    ``+qT`` (the target as given) and -1 for ``-qT``. ``trajectory`` holds the collocation
+    polynomials on a dense grid: ``t`` (s), ``q`` (n, 4) normalised, ``w`` (n, 3) rad/s body,
+    ``M`` (n, 3) N m body.
+    """
+
+    status: str
+    message: str
+    J: float
+    rel_error: float | None
+    sign: int
+    iterations: int
+    solve_seconds: float
+    local_optima: list
+    resim: dict
+    second_transcription_J: float | None
+    options: dict
+    trajectory: dict = dataclasses.field(default_factory=dict, repr=False)
+    starts: list = dataclasses.field(default_factory=list, repr=False)
+    certification: dict = dataclasses.field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """JSON-safe content, without the trajectory."""
+        out = {}
+        for f in dataclasses.fields(self):
+            if f.name == "trajectory":
+                continue
+            out[f.name] = _json_safe(getattr(self, f.name))
+        return out
+
+
+def _json_safe(v):
+    if isinstance(v, dict):
+        return {str(k): _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _json_safe(v.tolist())
+    if isinstance(v, (np.floating, float)):
+        v = float(v)
+        return v if math.isfinite(v) else None
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.bool_,)):
+        return bool(v)
+    return v
+
+
+# ---------------------------------------------------------------------------------------------
+# Initial guesses: trajectories {t, q, w, M} in SI, like the warm starts from the laws
+# ---------------------------------------------------------------------------------------------
+def _smoothstep(tau):
+    return 3 * tau**2 - 2 * tau**3, 6 * tau - 6 * tau**2
+
+
+def _with_torque(case, t, q, w):
+    dw = np.gradient(w, t, axis=0)
+    M = torque_for(case.inertia, case.momentum_bias, w, dw)
+    return {"t": t, "q": q, "w": w, "M": M}
+
+
+def initial_guesses(case: Case, qT, wT, windings=(-2, -1, 0, 1, 2), n=1001):
+    """Initial-guess trajectories ``{name: (sign, {t, q, w, M})}`` for the search.
+
+    * ``eigen[m]``: eigen-axis cubic (smoothstep) from q0 through the angle ``theta + 2 pi m``
+      about the eigen-axis of ``q0^-1 qT`` (theta principal, in [0, pi]); ends on
+      ``(-1)^m`` times the principal-sign target, so odd ``m`` go to the other quaternion sign.
+    * ``coast+`` / ``coast-``: the rate blended linearly from w0 to wT, integrated from q0, then
+      corrected by a smoothstep rotation onto ``+qT`` / ``-qT``.
+
+    ``sign`` is relative to ``qT`` as given.
+    """
+    T = case.duration
+    t = np.linspace(0.0, T, n)
+    tau = t / T
+    s, ds = _smoothstep(tau)
+    q0 = np.asarray(case.q0, float)
+    qT = np.asarray(qT, float)
+    wT = np.asarray(wT, float)
+    rel = quat_multiply(quat_conjugate(q0), qT)
+    base_sign = 1 if rel[3] >= 0 else -1  # principal rotation reaches base_sign * qT
+    phi = rotvec_from_quat(rel)
+    theta = float(np.linalg.norm(phi))
+    if theta > 1e-12:
+        u = phi / theta
+    else:
+        u = case.w0 / np.linalg.norm(case.w0) if np.linalg.norm(case.w0) > 0 else np.array([1.0, 0, 0])
+    out = {}
+    for m in windings:
+        ang = theta + 2 * np.pi * m
+        q = quat_multiply(q0, quat_from_rotvec(np.outer(s * ang, u)))
+        w = np.outer(ds * ang / T, u)
+        sign = base_sign * (-1) ** (m % 2)
+        out[f"eigen[{m:+d}]"] = (sign, _with_torque(case, t, q, w))
+    # coast guesses
+    wc = (1 - tau)[:, None] * case.w0 + tau[:, None] * wT
+    qc = [q0]
+    for i in range(n - 1):  # midpoint exponential steps of the blended rate
+        dt = t[i + 1] - t[i]
+        qc.append(quat_multiply(qc[-1], quat_from_rotvec(0.5 * (wc[i] + wc[i + 1]) * dt)))
+    qc = np.array(qc)
+    for sgn, label in ((1, "coast+"), (-1, "coast-")):
+        corr = rotvec_from_quat(quat_multiply(quat_conjugate(qc[-1]), sgn * qT))
+        # principal correction reaches +-(sgn qT); pick the one that reaches sgn*qT exactly
+        rc = quat_multiply(quat_conjugate(qc[-1]), sgn * qT)
+        if rc[3] < 0:
+            ang = np.linalg.norm(corr)
+            corr = corr / ang * (ang - 2 * np.pi) if ang > 0 else corr
+        q = quat_multiply(qc, quat_from_rotvec(np.outer(s, corr)))
+        w = wc + np.outer(ds / T, corr)  # approximate (exact for aligned rates)
+        out[label] = (sgn, _with_torque(case, t, q, w))
+    return out
+
+
+def _continuous_sign(q):
+    q = np.array(q, dtype=float)
+    for i in range(1, len(q)):
+        if np.dot(q[i], q[i - 1]) < 0:
+            q[i] = -q[i]
+    return q
+
+
+def _trajectory_to_lgr(tr, traj, case):
+    """Initial decision vector on the LGR mesh ``tr`` from a trajectory dict (SI units)."""
+    T = case.duration
+    ic = float(np.trace(case.inertia) / 3.0)
+    t = np.asarray(traj["t"], float)
+    q = _continuous_sign(traj["q"])
+    w = np.asarray(traj["w"], float)
+    M = np.asarray(traj["M"], float)
+    ts = tr.node_times() * T
+    tu = tr.control_times() * T
+    Sq = np.array([np.interp(ts, t, q[:, i]) for i in range(4)])
+    Sq /= np.linalg.norm(Sq, axis=0)
+    Sw = np.array([np.interp(ts, t, w[:, i]) for i in range(3)]) * T
+    U = np.array([np.interp(tu, t, M[:, i]) for i in range(3)]) * T**2 / ic
+    return tr.pack(np.vstack([Sq, Sw]), U), q[-1]
+
+
+# ---------------------------------------------------------------------------------------------
+# One IPOPT solve
+# ---------------------------------------------------------------------------------------------
+def _solve_nlp(solver, x0, p, lbg, ubg):
+    """Run an nlpsol; returns dict(x, f, status, success, iterations, seconds, g_viol)."""
+    t0 = time.perf_counter()
+    try:
+        sol = solver(x0=x0, p=p, lbg=lbg, ubg=ubg)
+        stats = solver.stats()
+        x = np.array(sol["x"]).ravel()
+        g = np.array(sol["g"]).ravel()
+        viol = float(np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0))) if g.size else 0.0
+        status = str(stats.get("return_status", "unknown"))
+        out = dict(x=x, f=float(sol["f"]), status=status,
+                   success=bool(stats.get("success", False)) and status == "Solve_Succeeded"
+                   and np.all(np.isfinite(x)) and viol < 1e-8,
+                   iterations=int(stats.get("iter_count", -1)), g_viol=viol)
+    except Exception as exc:  # IPOPT / CasADi evaluation errors are results
+        out = dict(x=None, f=float("nan"), status=f"exception: {exc}", success=False,
+                   iterations=-1, g_viol=float("nan"))
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Certification pieces
+# ---------------------------------------------------------------------------------------------
+def _resimulate(case, tr, x, qT_target, wT_target):
+    """Integrate the optimal torque polynomial with scipy (solvers.dynamics), interval by
+    interval (the torque is discontinuous at mesh points). Returns dict of errors and J."""
+    T = case.duration
+    ic = float(np.trace(case.inertia) / 3.0)
+    I, Iinv, h = case.inertia, case.inertia_inv, case.momentum_bias
+    N = tr.N
+    y = np.concatenate([case.q0, case.w0, [0.0]])
+    Jscale = max(abs(tr.scaled_cost(x)) * ic**2 / T**3, 1e-300)
+    atol = np.concatenate([np.full(4, 1e-14), np.full(3, 1e-16), [1e-15 * Jscale]])
+    for k in range(N):
+        nodes, vals = tr.control_polynomial(x, k)
+        vals = vals * ic / T**2
+        t_a, t_b = k * T / N, (k + 1) * T / N
+
+        def rhs(t, yy, nodes=nodes, vals=vals, t_a=t_a):
+            s = (t - t_a) * N / T
+            M = vals @ lagrange_basis_matrix(nodes, [s])[0]
+            q, w = yy[:4], yy[4:7]
+            return np.concatenate([quat_derivative(q, w),
+                                   angular_acceleration(I, Iinv, h, w, M), [M @ M]])
+
+        sol = solve_ivp(rhs, (t_a, t_b), y, method="DOP853", rtol=1e-12, atol=atol)
+        if not sol.success:
+            raise RuntimeError(f"re-integration failed: {sol.message}")
+        y = sol.y[:, -1]
+    qf, wf = y[:4], y[4:7]
+    return {
+        "J": float(y[7]),
+        "err_T_deg": float(np.degrees(eigen_angle(qf, qT_target))),
+        "rate_err_T_deg_s": float(np.degrees(np.linalg.norm(wf - wT_target))),
+        "quat_norm_T": float(np.linalg.norm(qf)),
+    }
+
+
+def _hermite_simpson(case, tr, x, p, options):
+    """Hermite-Simpson J on two meshes (N/2, N) warm-started from the LGR solution, and the
+    Richardson extrapolation (16 J_N - J_{N/2}) / 15 (HS cost error ~ h^4)."""
+    T = case.duration
+    ic = float(np.trace(case.inertia) / 3.0)
+    Iinv_n = np.linalg.inv(case.inertia / ic)
+    ph = np.concatenate([p, Iinv_n.ravel()])
+    ipopt = options.ipopt_options()
+    Js, info = [], []
+    for Nh in (options.hs_intervals // 2, options.hs_intervals):
+        hs = get_hs(Nh, ipopt)
+        S, U = tr.evaluate(x, hs.times())
+        r = _solve_nlp(hs.solver, hs.pack(S, U), ph, hs.lbg, hs.ubg)
+        info.append({"N": Nh, "status": r["status"], "iterations": r["iterations"],
+                     "seconds": r["seconds"]})
+        if not r["success"]:
+            return None, info
+        Js.append(r["f"] * ic**2 / T**3)
+        info[-1]["J"] = Js[-1]
+    return (16 * Js[1] - Js[0]) / 15.0, info
+
+
+# ---------------------------------------------------------------------------------------------
+# The global search
+# ---------------------------------------------------------------------------------------------
+def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts=None,
+                  terminal=None) -> OptimumResult:
+    """Certified minimum-torque optimum of ``case`` (see the module docstring).
+
+    Parameters
+    ----------
+    case : Case
+        Body and boundary conditions (the optimum uses (qT, wT), NOTES section 4).
+    options : OptimumOptions, optional
+    warm_starts : dict, optional
+        ``{name: {"t": (n,), "q": (n, 4), "w": (n, 3) rad/s, "M": (n, 3) N m}}``, e.g. the
+        closed-loop trajectories of the laws; interpolated onto the mesh, solved towards the
+        target sign they end on.
+    terminal : (qT, wT), optional
+        Overrides the case's target (quaternion ``[x, y, z, w]`` inertial to body, rad/s body),
+        e.g. the state a law actually reached ("gap_matched").
+
+    Returns
+    -------
+    OptimumResult
+        Never raises for solver trouble: see ``status`` and ``message``.
+    """
+    options = options or OptimumOptions()
+    t_start = time.perf_counter()
+    qT, wT = (case.qT, case.wT) if terminal is None else terminal
+    qT = np.asarray(qT, float) / np.linalg.norm(qT)
+    wT = np.asarray(wT, float)
+    T = case.duration
+    ic = float(np.trace(case.inertia) / 3.0)
+    Jfac = ic**2 / T**3
+    ipopt = options.ipopt_options()
+    tr = get_lgr(options.mesh_intervals, options.degree, ipopt)
+
+    def params(sign):
+        return scaled_parameters(case.inertia, case.momentum_bias, T, case.q0, case.w0,
+                                 sign * qT, wT)[0]
+
+    guesses = initial_guesses(case, qT, wT, options.windings)
+    if not options.search:
+        # the plain slerp guess towards qT as given: the winding that ends on +qT the short way
+        name = "eigen[+0]" if guesses["eigen[+0]"][0] == 1 else "eigen[-1]"
+        starts = {f"slerp:{name}": guesses[name]}
+    else:
+        starts = dict(guesses)
+    for wname, traj in (warm_starts or {}).items():
+        q_end = _continuous_sign(traj["q"])[-1]
+        starts[f"warm:{wname}"] = (1 if np.dot(q_end, qT) >= 0 else -1, traj)
+
+    records, solutions = [], []
+    for name, (sign, traj) in starts.items():
+        try:
+            x0, _ = _trajectory_to_lgr(tr, traj, case)
+        except Exception as exc:
+            records.append(dict(guess=name, sign=sign, J=float("nan"), status=f"bad guess: {exc}",
+                                iterations=0, converged=False))
+            continue
+        r = _solve_nlp(tr.solver, x0, params(sign), tr.lbg, tr.ubg)
+        rec = dict(guess=name, sign=int(sign), J=r["f"] * Jfac, status=r["status"],
+                   iterations=r["iterations"], converged=r["success"], seconds=r["seconds"])
+        records.append(rec)
+        if r["success"]:
+            solutions.append((rec, r["x"]))
+
+    # distinct local optima
+    local = []
+    for rec, _ in sorted(solutions, key=lambda s: s[0]["J"]):
+        for opt in local:
+            if opt["sign"] == rec["sign"] and abs(opt["J"] - rec["J"]) <= options.distinct_tol * abs(opt["J"]):
+                opt["also_from"].append(rec["guess"])
+                break
+        else:
+            local.append(dict(J=rec["J"], sign=rec["sign"], guess=rec["guess"], status=rec["status"],
+                              iterations=rec["iterations"], also_from=[]))
+    iterations = int(sum(max(r["iterations"], 0) for r in records))
+    if not solutions:
+        msg = "no start converged: " + "; ".join(f"{r['guess']}: {r['status']}" for r in records)
+        return OptimumResult("failed", msg, float("nan"), None, 0, iterations,
+                             time.perf_counter() - t_start, local, {}, None, options.as_dict(),
+                             {}, records, {})
+
+    best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
+    sign = best_rec["sign"]
+    p = params(sign)
+    problems = []
+    cert = {"guess": best_rec["guess"], "meshes": [{"N": tr.N, "J": best_rec["J"]}]}
+
+    # 1. mesh refinement
+    rel_error = None
+    J_best = best_rec["J"]
+    if options.refine:
+        for _ in range(options.max_refinements):
+            tr2 = get_lgr(2 * tr.N, options.degree, ipopt)
+            S, U = tr.evaluate(best_x, tr2.node_times())
+            _, U = tr.evaluate(best_x, tr2.control_times())
+            r = _solve_nlp(tr2.solver, tr2.pack(S, U), p, tr2.lbg, tr2.ubg)
+            iterations += max(r["iterations"], 0)
+            cert["meshes"].append({"N": tr2.N, "J": r["f"] * Jfac, "status": r["status"],
+                                   "iterations": r["iterations"]})
+            if not r["success"]:
+                problems.append(f"refinement to N={tr2.N} did not converge ({r['status']})")
+                break
+            J_new = r["f"] * Jfac
+            rel_error = abs(J_new - J_best) / abs(J_new)
+            tr, best_x, J_best = tr2, r["x"], J_new
+            if rel_error < options.mesh_tol:
+                break
+        if rel_error is None or rel_error >= options.mesh_tol:
+            problems.append(f"mesh refinement: relative change {rel_error} >= {options.mesh_tol}")
+    else:
+        problems.append("mesh refinement switched off")
+
+    # 2. re-integration
+    try:
+        resim = _resimulate(case, tr, best_x, qT, wT)
+        resim["rel_diff_J"] = abs(resim["J"] - J_best) / abs(J_best)
+        if resim["rel_diff_J"] > options.resim_tol:
+            problems.append(f"re-integrated J differs by {resim['rel_diff_J']:.2e}")
+        if resim["err_T_deg"] > options.terminal_tol_deg:
+            problems.append(f"re-integrated terminal attitude error {resim['err_T_deg']:.2e} deg")
+        if resim["rate_err_T_deg_s"] > options.rate_tol_deg_s:
+            problems.append(f"re-integrated terminal rate error {resim['rate_err_T_deg_s']:.2e} deg/s")
+    except Exception as exc:
+        resim = {}
+        problems.append(f"re-integration failed: {exc}")
+    S, _ = tr.unpack(best_x)
+    cert["collocation_quat_norm_T"] = float(np.linalg.norm(S[0:4, -1]))
+
+    # 3. second transcription
+    J2 = None
+    if options.second_transcription:
+        J2, info = _hermite_simpson(case, tr, best_x, p, options)
+        cert["hermite_simpson"] = info
+        if J2 is None:
+            problems.append("Hermite-Simpson transcription did not converge")
+        else:
+            cert["second_rel_diff"] = abs(J2 - J_best) / abs(J_best)
+            if cert["second_rel_diff"] > options.second_tol:
+                problems.append(f"Hermite-Simpson J differs by {cert['second_rel_diff']:.2e}")
+    else:
+        problems.append("second transcription switched off")
+
+    # dense trajectory (collocation polynomials)
+    tau = np.linspace(0.0, 1.0, 10 * tr.N * tr.degree + 1)
+    Sd, Ud = tr.evaluate(best_x, tau)
+    qd = Sd[0:4].T / np.linalg.norm(Sd[0:4].T, axis=1, keepdims=True)
+    traj = {"t": tau * T, "q": qd, "w": Sd[4:7].T / T, "M": Ud.T * ic / T**2}
+
+    status = "certified" if not problems else "unconverged"
+    message = "all certification checks passed" if not problems else "; ".join(problems)
+    return OptimumResult(status, message, float(J_best), rel_error, int(sign), iterations,
+                         time.perf_counter() - t_start, local, resim, J2, options.as_dict(),
+                         traj, records, cert)
