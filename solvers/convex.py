@@ -213,19 +213,26 @@ def _min_curvature_qp(grid, node_index, values, weights, solver):
         rows.append(h * np.clip(grid[K] - t_int, 0.0, None))
     B = np.array(rows) * u_ref  # (4, n - 1)
     lever = grid[node_index] - grid[0]
-    u = cp.Variable((n - 1, values.shape[1]))
-    x0 = cp.Variable(values.shape[1])
-    s = cp.Variable(values.shape[1])
-    pred = np.ones((len(node_index), 1)) @ cp.reshape(x0, (1, -1), order="C") \
-        + lever[:, None] @ cp.reshape(s, (1, -1), order="C") + B @ u
+    # node 0 is the first grid point, so x_0 is known; scale the slope like the data
+    x0 = values[0]
+    v_ref = u_ref * span
+    A = np.hstack([(lever * v_ref)[:, None], B])  # unknowns [s / v_ref, u / u_ref]
+    rhs = values - x0
+    # drop the trivial row of node 0 and normalise the rows (Clarabel is sensitive to scale)
+    A, rhs = A[1:], rhs[1:]
+    norms = np.linalg.norm(A, axis=1)
+    A, rhs = A / norms[:, None], rhs / norms[:, None]
+    z = cp.Variable((n, values.shape[1]))
     w = np.sqrt(weights) * np.sqrt(h / span)
-    objective = cp.Minimize(cp.sum_squares(cp.multiply(w[:, None], u)))
-    prob = _solve(cp.Problem(objective, [pred == values]), solver)
-    uv = np.asarray(u.value) * u_ref
+    objective = cp.Minimize(cp.sum_squares(cp.multiply(w[:, None], z[1:])))
+    prob = _solve(cp.Problem(objective, [A @ z == rhs]), solver)
+    zv = np.asarray(z.value)
+    s_value = zv[0] * v_ref
+    uv = zv[1:] * u_ref
     # rebuild the grid values from x0, s and the curvature (exact double sum)
     x = np.empty((n + 1, values.shape[1]))
-    x[0] = x0.value
-    x[1] = x0.value + h * np.asarray(s.value)
+    x[0] = x0
+    x[1] = x0 + h * s_value
     for k in range(1, n):
         x[k + 1] = 2 * x[k] - x[k - 1] + h * h * uv[k - 1]
     return x, prob.status
