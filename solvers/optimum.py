@@ -98,7 +98,7 @@ class OptimumOptions:
     terminal_tol_deg: float = 1e-6
     rate_tol_deg_s: float = 1e-6
     second_transcription: bool = True
-    hs_intervals: int = 800
+    hs_intervals: int = 200
     second_tol: float = 1e-7
     distinct_tol: float = 1e-6
 
