@@ -82,6 +82,11 @@ class OptimumOptions:
         Relative agreement required between the Hermite-Simpson J and J*.
     distinct_tol : float
         Two optima of the same sign are the same if their J agree to this relative tolerance.
+
+    Notes
+    -----
+    The IPOPT options (tol, max_iter, max_solve_seconds) are baked into the built NLP, so they
+    are part of the NLP cache key: changing them builds (once) a new NLP for the mesh.
     """
 
     mesh_intervals: int = 20
