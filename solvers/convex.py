@@ -25,6 +25,7 @@ from numpy.polynomial import Polynomial
 from .attitude import (
     quat_from_rotvec,
     quat_multiply,
+    accel_from_rotvec,
     rate_from_rotvec,
     relative_rotvec,
     rotvec_rate_from_rate,
@@ -298,8 +299,11 @@ def linearised_min_torque(case, n_nodes=101, terminal_rate="jacobian", solver=_D
         to body, continuous sign. ``w`` (n, 3) rad/s: body rate from Eq 3,
         ``rate_from_rotvec(phi_k, phi'_k)``. ``M`` (n - 1, 3) N m: torque held on
         ``[t_k, t_{k+1})``. ``J``: ``int M^T M dt`` of the linearised model (N^2 m^2 s); it is
-        not the cost of flying this attitude path with the full dynamics. Also ``phi`` (n, 3),
-        ``phi_dot`` (n, 3), ``status``.
+        not the cost of flying this attitude path with the full dynamics, which is
+        ``J_full``: Eq 52 with the torque of Eq 53 (momentum bias included) along the same
+        path, omega from Eq 3 and omega_dot from the corrected Eq 4 (phi is quadratic on each
+        interval; 4-point Gauss-Legendre per interval). Also ``phi`` (n, 3), ``phi_dot``
+        (n, 3), ``status``.
     """
     cp = _cvxpy()
     n_nodes = int(n_nodes)
@@ -335,13 +339,30 @@ def linearised_min_torque(case, n_nodes=101, terminal_rate="jacobian", solver=_D
     M_v = np.asarray(M.value)
     q = quat_multiply(np.broadcast_to(case.q0, (n_nodes, 4)), quat_from_rotvec(phi_v))
     w = rate_from_rotvec(phi_v, v_v)
+    J_full = _full_dynamics_cost(case, h, phi_v, v_v, M_v @ inertia_inv.T)
     return dict(
         t=np.linspace(0.0, T, n_nodes),
         q=q,
         w=w,
         M=M_v,
         J=float(h * np.sum(M_v**2)),
+        J_full=J_full,
         phi=phi_v,
         phi_dot=v_v,
         status=prob.status,
     )
+
+
+def _full_dynamics_cost(case, h, phi, phi_dot, accel):
+    """int_0^T M^T M dt of Eq 53 along the piecewise-quadratic phi(t) (Gauss-Legendre)."""
+    nodes, weights = np.polynomial.legendre.leggauss(4)
+    tau = 0.5 * h * (nodes + 1.0)  # (4,) offsets within an interval
+    p = phi[:-1, None, :] + phi_dot[:-1, None, :] * tau[:, None] \
+        + 0.5 * accel[:, None, :] * tau[:, None] ** 2
+    pd = phi_dot[:-1, None, :] + accel[:, None, :] * tau[:, None]
+    pdd = np.broadcast_to(accel[:, None, :], p.shape)
+    omega = rate_from_rotvec(p, pd)
+    omega_dot = accel_from_rotvec(p, pd, pdd)
+    inertia = np.asarray(case.inertia)
+    torque = omega_dot @ inertia.T + np.cross(omega, omega @ inertia.T + case.momentum_bias)
+    return float(np.sum(0.5 * h * weights[:, None] * torque**2))
