@@ -113,7 +113,8 @@ def _inverse_coefficient(p: np.ndarray) -> np.ndarray:
     small = p < _SERIES_LIMIT
     ps = np.where(small, 1.0, p)
     with np.errstate(divide="ignore", invalid="ignore"):
-        direct = 1.0 / ps**2 - (1.0 + np.cos(ps)) / (2.0 * ps * np.sin(ps))
+        # (1 + cos p)/sin p written as cot(p/2): no cancellation near p = pi
+        direct = 1.0 / ps**2 - np.cos(ps / 2) / (2.0 * ps * np.sin(ps / 2))
     return np.where(small, _series(_C3_SERIES, p * p), direct)
 
 
