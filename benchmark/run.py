@@ -1,0 +1,155 @@
+"""Run cases: every law, the certified optimum, gaps, and the files a researcher uses.
+
+For each case :func:`run_case` simulates each law (:func:`solvers.simulate.simulate`), solves
+the minimum-torque problem (:func:`solvers.optimum.solve_optimum`, through the on-disk cache)
+and computes, per law,
+
+* ``gap = (J_M - J*)/J*`` against the optimum to the case's own terminal state, and
+* ``gap_matched = (J_M - J*_matched)/J*_matched`` against the optimum re-solved to the terminal
+  state ``(q(T), w(T))`` the law actually reached. A law that misses the target rate can spend
+  less than J* (negative ``gap``); ``gap_matched`` compares like with like and is >= 0 up to the
+  solver's tolerance.
+
+:func:`write_run` writes ``summary.json`` and one CSV of time histories per case and law (and
+for the optimum), atomically, with the code version, case hash and options in each.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from solvers.attitude import eigen_angle
+from solvers.laws import LAW_NAMES, get_law
+from solvers.simulate import SimulationOptions, simulate
+
+from .io import provenance, write_csv, write_json
+
+__all__ = ["RunOptions", "run_case", "run_cases", "write_run", "case_csv_rows"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RunOptions:
+    """What to run. ``optimum=None`` skips the optimal solver (``--no-optimum``)."""
+
+    laws: tuple = LAW_NAMES
+    simulation: SimulationOptions = SimulationOptions()
+    optimum: object | None = None  # solvers.optimum.OptimumOptions
+    cache_dir: str | None = None
+    matched_gap: bool = True
+
+    def as_dict(self) -> dict:
+        return {
+            "laws": list(self.laws),
+            "simulation": self.simulation.as_dict(),
+            "optimum": None if self.optimum is None else self.optimum.as_dict(),
+            "matched_gap": self.matched_gap,
+        }
+
+
+def _gap(value, reference):
+    if value is None or reference is None or not reference > 0:
+        return None
+    return (value - reference) / reference
+
+
+def run_case(case, options: RunOptions) -> dict:
+    """Simulate every law on ``case`` and, unless disabled, solve the optimum and the gaps.
+
+    Returns a dict with the JSON entry (``"entry"``), the simulation results (``"laws"``) and
+    the optimum result objects (``"optimum"``, ``"matched"``) for the CSV writers.
+    """
+    for name in options.laws:
+        get_law(name)  # unknown names fail before any work is done
+    started = time.perf_counter()
+    sims = {name: simulate(case, name, options.simulation) for name in options.laws}
+    entry = {
+        "name": case.name,
+        "case_sha256": case.sha256,
+        "description": case.description,
+        "source": case.source,
+        "slew_angle_deg": float(np.degrees(case.slew_angle)),
+        "duration": case.duration,
+        "sample_period": case.sample_period,
+        "wT_deg_s": np.degrees(case.wT).tolist(),
+        "laws": {name: sim.metrics() for name, sim in sims.items()},
+    }
+    optimum = None
+    matched = {}
+    if options.optimum is not None:
+        from .optimum_cache import cached_optimum
+
+        warm = {name: sim.history for name, sim in sims.items() if sim.status == "ok"}
+        optimum = cached_optimum(case, options.optimum, options.cache_dir, warm_starts=warm)
+        entry["optimum"] = optimum.to_dict()
+        certified = optimum.status == "certified"
+        for name, sim in sims.items():
+            law_entry = entry["laws"][name]
+            law_entry["gap"] = _gap(sim.J_M, optimum.J) if certified else None
+            law_entry["gap_matched"] = None
+            if sim.status != "ok" or not options.matched_gap:
+                continue
+            # the optimum to the terminal state this law reached, warm-started from its own path
+            match = cached_optimum(case, options.optimum, options.cache_dir,
+                                   warm_starts={name: sim.history},
+                                   terminal=(sim.q_T, sim.w_T))
+            matched[name] = match
+            law_entry["optimum_matched"] = {
+                k: match.to_dict().get(k) for k in ("status", "message", "J", "rel_error")
+            }
+            if match.status == "certified":
+                law_entry["gap_matched"] = _gap(sim.J_M, match.J)
+    entry["seconds"] = time.perf_counter() - started
+    return {"entry": entry, "laws": sims, "optimum": optimum, "matched": matched, "case": case}
+
+
+def run_cases(cases, options: RunOptions, progress=None):
+    """Run several cases; ``progress`` is an optional callable(case_name) for feedback."""
+    outcomes = []
+    for case in cases:
+        if progress is not None:
+            progress(case.name)
+        outcomes.append(run_case(case, options))
+    return outcomes
+
+
+def case_csv_rows(case, history, desired=True):
+    """Header and rows of a time-history CSV (angles in deg, rates in deg/s)."""
+    header = ["t_s", "q_x", "q_y", "q_z", "q_w", "w_x_deg_s", "w_y_deg_s", "w_z_deg_s",
+              "M_x_Nm", "M_y_Nm", "M_z_Nm", "err_qT_deg"]
+    t, q, w, M = history["t"], history["q"], history["w"], history["M"]
+    columns = [t[:, None], q, np.degrees(w), M,
+               np.degrees(eigen_angle(q, case.qT))[:, None]]
+    if desired and "w_des" in history:
+        header += ["w_err_x_deg_s", "w_err_y_deg_s", "w_err_z_deg_s",
+                   "wdot_err_x_deg_s2", "wdot_err_y_deg_s2", "wdot_err_z_deg_s2"]
+        columns += [np.degrees(history["w_des"] - w),
+                    np.degrees(history["w_dot_des"] - history["w_dot"])]
+    return header, np.hstack(columns)
+
+
+def write_run(outcomes, out_dir, options: RunOptions) -> Path:
+    """Write ``summary.json`` and the per-case CSVs under ``out_dir``; returns the summary path."""
+    out_dir = Path(out_dir)
+    prov = provenance()
+    summary = {**prov, "options": options.as_dict(),
+               "cases": [o["entry"] for o in outcomes]}
+    for outcome in outcomes:
+        case = outcome["case"]
+        comments = [f"slewbench {prov['version']} git {prov['git_commit']}",
+                    f"case {case.name} sha256 {case.sha256}"]
+        for name, sim in outcome["laws"].items():
+            if sim.status != "ok":
+                continue
+            header, rows = case_csv_rows(case, sim.history)
+            write_csv(out_dir / case.name / f"{name}.csv", header, rows,
+                      comments + [f"law {name} options {sim.options}"])
+        optimum = outcome["optimum"]
+        if optimum is not None and optimum.trajectory:
+            header, rows = case_csv_rows(case, optimum.trajectory, desired=False)
+            write_csv(out_dir / case.name / "optimum.csv", header, rows,
+                      comments + [f"optimum status {optimum.status} options {optimum.options}"])
+    return write_json(out_dir / "summary.json", summary)

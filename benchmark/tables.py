@@ -1,0 +1,79 @@
+"""Plain-text, Markdown, CSV and LaTeX tables of run summaries."""
+
+from __future__ import annotations
+
+__all__ = ["summary_rows", "format_text", "format_markdown", "format_latex", "COLUMNS"]
+
+# (key, header, format)
+COLUMNS = (
+    ("case", "case", "{}"),
+    ("law", "law", "{}"),
+    ("status", "status", "{}"),
+    ("J_M", "J_M [N^2 m^2 s]", "{:.6g}"),
+    ("gap", "gap", "{:+.4%}"),
+    ("gap_matched", "gap_matched", "{:+.4%}"),
+    ("Jr", "Jr [rad/s]", "{:.6g}"),
+    ("peak_torque", "peak |M| [N m]", "{:.4g}"),
+    ("err_T_deg", "err T [deg]", "{:.3e}"),
+    ("err_T_next_deg", "err T+dt [deg]", "{:.3e}"),
+    ("rate_err_T_deg_s", "rate err T [deg/s]", "{:.3e}"),
+)
+
+
+def summary_rows(summary: dict) -> list[dict]:
+    """One row per case and law, plus one for the optimum where it was solved."""
+    rows = []
+    for case in summary["cases"]:
+        for law, m in case["laws"].items():
+            rows.append({"case": case["name"], "law": law, **m})
+        opt = case.get("optimum")
+        if opt is not None:
+            resim = opt.get("resim") or {}
+            rows.append({
+                "case": case["name"], "law": "optimum", "status": opt.get("status"),
+                "J_M": opt.get("J"), "gap": 0.0 if opt.get("status") == "certified" else None,
+                "gap_matched": None, "Jr": opt.get("Jr"), "peak_torque": opt.get("peak_torque"),
+                "err_T_deg": resim.get("err_T_deg"), "err_T_next_deg": None,
+                "rate_err_T_deg_s": resim.get("rate_err_T_deg_s"),
+            })
+    return rows
+
+
+def _cell(row, key, fmt):
+    value = row.get(key)
+    if value is None:
+        return "-"
+    try:
+        return fmt.format(value)
+    except (ValueError, TypeError):
+        return str(value)
+
+
+def format_text(summary: dict) -> str:
+    rows = summary_rows(summary)
+    table = [[h for _, h, _ in COLUMNS]] + [[_cell(r, k, f) for k, _, f in COLUMNS] for r in rows]
+    widths = [max(len(line[i]) for line in table) for i in range(len(COLUMNS))]
+    lines = ["  ".join(c.rjust(w) if i > 2 else c.ljust(w) for i, (c, w) in
+                       enumerate(zip(line, widths))) for line in table]
+    lines.insert(1, "-" * len(lines[0]))
+    return "\n".join(lines)
+
+
+def format_markdown(summary: dict) -> str:
+    rows = summary_rows(summary)
+    out = ["| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
+           "|" + "|".join("---" if i < 3 else "---:" for i in range(len(COLUMNS))) + "|"]
+    for r in rows:
+        out.append("| " + " | ".join(_cell(r, k, f) for k, _, f in COLUMNS) + " |")
+    return "\n".join(out) + "\n"
+
+
+def format_latex(summary: dict) -> str:
+    rows = summary_rows(summary)
+    esc = lambda s: s.replace("%", r"\%").replace("_", r"\_").replace("^2", "$^2$")  # noqa: E731
+    out = [r"\begin{tabular}{lll" + "r" * (len(COLUMNS) - 3) + "}", r"\toprule",
+           " & ".join(esc(h) for _, h, _ in COLUMNS) + r" \\", r"\midrule"]
+    for r in rows:
+        out.append(" & ".join(esc(_cell(r, k, f)) for k, _, f in COLUMNS) + r" \\")
+    out += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(out) + "\n"
