@@ -114,7 +114,23 @@ def build_parser():
     run.add_argument("--out", default="results/run", help="output directory")
     _add_common(run)
     run.set_defaults(func=_cmd_run)
+    # Further subcommands live in their own modules, each with add_parser(subparsers, common)
+    # that registers itself and sets ``func``; ``common`` adds the shared options above.
+    import importlib
+
+    for module in _SUBCOMMAND_MODULES:
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
+            continue
+        mod.add_parser(sub, _add_common)
     return parser
+
+
+_SUBCOMMAND_MODULES = ("benchmark.reproduce", "benchmark.sensitivity", "benchmark.sweep",
+                       "benchmark.perf")
 
 
 def main(argv=None) -> int:
