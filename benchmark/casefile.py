@@ -8,6 +8,8 @@ A case file holds one slew. The schema (every key below, nothing else)::
     [body]
     inertia = [4500.0, 2500.0, 1500.0]    # kg m^2: principal moments, or a 3x3 matrix
     momentum_bias = [0.0, 0.0, 0.0]       # N m s, body axes; optional, default zero
+    allow_unphysical_inertia = false      # optional: accept moments violating the triangle
+                                          # inequality (paper case 3 has them)
     [slew]
     duration = 180.0                      # s
     sample_period = 1.0                   # s; duration must be a whole multiple
@@ -77,7 +79,7 @@ _BUILTIN_DIR = _REPO / "cases"
 
 # Key -> required?  Order is the order of the schema (and of dump_case).
 _TOP_KEYS = {"name": True, "description": False, "source": False, "body": True, "slew": True}
-_BODY_KEYS = {"inertia": True, "momentum_bias": False}
+_BODY_KEYS = {"inertia": True, "momentum_bias": False, "allow_unphysical_inertia": False}
 _SLEW_KEYS = {
     "duration": True,
     "sample_period": True,
@@ -239,7 +241,7 @@ class _Reader:
             raise self.error(field, f"must be positive, got {x:g} {unit}")
         return x
 
-    def inertia(self, value, field) -> np.ndarray:
+    def inertia(self, value, field, allow_unphysical=False) -> np.ndarray:
         shape_msg = "expected 3 principal moments or a 3x3 matrix (kg m^2)"
         if not isinstance(value, list):
             raise self.error(field, f"{shape_msg}, got {_kind(value)}")
@@ -273,12 +275,13 @@ class _Reader:
         total = float(np.sum(moments))
         for k in range(3):
             others = total - moments[k]
-            if moments[k] > others + _TRIANGLE_RTOL * total:
+            if moments[k] > others + _TRIANGLE_RTOL * total and not allow_unphysical:
                 a, b = (moments[j] for j in range(3) if j != k)
                 raise self.error(
                     field,
                     f"principal moments {_fmt_list(moments)} violate the triangle inequality "
-                    f"({moments[k]:g} > {a:g} + {b:g}); no rigid body has them",
+                    f"({moments[k]:g} > {a:g} + {b:g}); no rigid body has them (set "
+                    "body.allow_unphysical_inertia = true to run it anyway, as paper-3 does)",
                 )
         return result
 
@@ -293,7 +296,11 @@ class _Reader:
         source = self.string(data.get("source", ""), "source")
 
         body = self.table(data["body"], "body", _BODY_KEYS)
-        inertia = self.inertia(body["inertia"], "body.inertia")
+        allow = body.get("allow_unphysical_inertia", False)
+        if not isinstance(allow, bool):
+            raise self.error("body.allow_unphysical_inertia",
+                             f"expected true or false, got {_kind(allow)}")
+        inertia = self.inertia(body["inertia"], "body.inertia", allow_unphysical=allow)
         bias = None
         if "momentum_bias" in body:
             bias = self.vector(body["momentum_bias"], "body.momentum_bias", 3,
@@ -467,6 +474,8 @@ def dump_case(case: Case) -> str:
         "[body]",
         f"inertia = {inertia_text}  # {inertia_comment}",
         f"momentum_bias = {_toml_array(case.momentum_bias)}  # N m s, body axes",
+        *(["allow_unphysical_inertia = true  # principal moments violate the triangle "
+           "inequality"] if _violates_triangle(inertia) else []),
         "",
         "[slew]",
         f"duration = {_toml_float(case.duration)}  # s",
@@ -481,6 +490,11 @@ def dump_case(case: Case) -> str:
     else:
         lines.append(f"wT = {_toml_array(_deg_for_file(case.wT))}  # deg/s, body axes")
     return "\n".join(lines) + "\n"
+
+
+def _violates_triangle(inertia) -> bool:
+    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+    return bool(np.any(moments > moments.sum() - moments + _TRIANGLE_RTOL * moments.sum()))
 
 
 def _toml_float(x) -> str:
