@@ -56,6 +56,22 @@ def _gap(value, reference):
     return (value - reference) / reference
 
 
+def _trajectory_measures(case, optimum) -> dict:
+    """Peak torque and Jr (Eq 64) of the optimum, on its dense trajectory grid.
+
+    Jr = int |w'| dt with w' from Eq 53 along the trajectory, by the trapezoidal rule on the
+    solver's dense output (accurate to the plotting grid, not to the 1e-9 of J*)."""
+    traj = optimum.trajectory or {}
+    if optimum.status not in ("certified", "unconverged") or "M" not in traj:
+        return {"peak_torque": None, "Jr": None}
+    from solvers.dynamics import angular_acceleration
+
+    t, w, M = (np.asarray(traj[k], dtype=float) for k in ("t", "w", "M"))
+    w_dot = angular_acceleration(case.inertia, case.inertia_inv, case.momentum_bias, w, M)
+    return {"peak_torque": float(np.max(np.linalg.norm(M, axis=1))),
+            "Jr": float(np.trapezoid(np.linalg.norm(w_dot, axis=1), t))}
+
+
 def run_case(case, options: RunOptions) -> dict:
     """Simulate every law on ``case`` and, unless disabled, solve the optimum and the gaps.
 
@@ -84,7 +100,7 @@ def run_case(case, options: RunOptions) -> dict:
 
         warm = {name: sim.history for name, sim in sims.items() if sim.status == "ok"}
         optimum = cached_optimum(case, options.optimum, options.cache_dir, warm_starts=warm)
-        entry["optimum"] = optimum.to_dict()
+        entry["optimum"] = {**optimum.to_dict(), **_trajectory_measures(case, optimum)}
         certified = optimum.status == "certified"
         for name, sim in sims.items():
             law_entry = entry["laws"][name]
