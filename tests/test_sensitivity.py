@@ -1,0 +1,72 @@
+"""Scaled sensitivities of Eqs 60-62, checked independently of the paper's basis formulas."""
+
+import numpy as np
+import pytest
+
+from solvers.sensitivity import (scaled_sensitivities, scaled_sensitivities_numeric,
+                                 sensitivity_table)
+
+
+def _accel_from_points(tau, lam, T, dphi0, phiT, dphiT):
+    """Acceleration of the cubic through (-dt, -dt dphi0), (0, 0), (T, phiT), (T+dt, phiT +
+    dt dphiT), from numpy's exact 4-point polynomial fit (independent of Eqs 30-48)."""
+    dt = lam * T
+    ts = np.array([-dt, 0.0, T, T + dt])
+    ys = np.array([-dt * dphi0, 0.0, phiT, phiT + dt * dphiT])
+    c = np.polyfit(ts, ys, 3)
+    return np.polyval(np.polyder(c, 2), tau * dt)
+
+
+@pytest.mark.parametrize("lam", [0.02, 0.1, 0.25, 0.4, 0.5, 0.75, 1.0])
+def test_closed_form_matches_finite_differences_of_fitted_cubic(lam):
+    T = 50.0  # arbitrary remaining span: the scaled sensitivities do not depend on it
+    tau = np.linspace(0.0, 1.0, 2001)
+    base = dict(dphi0=0.003, phiT=0.7, dphiT=-0.002)
+    h = {"dphi0": 1e-3, "phiT": 1e-1, "dphiT": 1e-3}
+    scale = {"dphi0": T, "phiT": T**2 / 2, "dphiT": T}
+    name = {"dphi0": "S_r_kk", "phiT": "S_p_kN", "dphiT": "S_r_kN"}
+    expected = scaled_sensitivities(lam)
+    for key in base:
+        up, dn = dict(base), dict(base)
+        up[key] += h[key]
+        dn[key] -= h[key]
+        # the acceleration is affine in the control values: central differences are exact
+        d = (_accel_from_points(tau, lam, T, **up) - _accel_from_points(tau, lam, T, **dn)) / (2 * h[key])
+        got = np.max(np.abs(d)) * scale[key]
+        assert got == pytest.approx(float(expected[name[key]]), rel=1e-6), key
+
+
+def test_numeric_maximum_over_tau_agrees_with_closed_form():
+    for lam in np.linspace(0, 1, 11):
+        num = scaled_sensitivities_numeric(lam)
+        ana = scaled_sensitivities(lam)
+        for k, v in num.items():
+            assert v == pytest.approx(float(ana[k]), rel=1e-9, abs=1e-12)
+
+
+def test_paper_claim_at_most_four_times_constant_acceleration():
+    lams = np.linspace(0, 1, 1001)
+    s = scaled_sensitivities(lams)
+    assert max(float(np.max(v)) for v in s.values()) == pytest.approx(4.0, abs=1e-12)
+    assert float(s["S_r_kk"][0]) == pytest.approx(4.0)  # osculating limit lambda -> 0
+    assert float(s["S_p_kN"][0]) == pytest.approx(3.0)
+    assert float(s["S_r_kN"][0]) == pytest.approx(2.0)
+    # S_r(k|k) and S_p(k|N) decrease monotonically as the slew progresses, S_r(k|N) does not
+    assert np.all(np.diff(s["S_r_kk"]) < 0) and np.all(np.diff(s["S_p_kN"]) < 0)
+    i = int(np.argmin(s["S_r_kN"]))
+    assert lams[i] == pytest.approx(0.4, abs=1e-3) and s["S_r_kN"][i] == pytest.approx(10 / 21)
+    assert float(s["S_r_kN"][-1]) == pytest.approx(1.0)
+
+
+def test_constant_acceleration_reference_has_unit_scaled_sensitivity():
+    # a = 2 Phi / T^2 from rest, a = delta / T for a slope change: scaled sensitivities are 1
+    T = 7.0
+    assert (2 / T**2) * T**2 / 2 == pytest.approx(1.0)
+    assert (1 / T) * T == pytest.approx(1.0)
+
+
+def test_table_and_bad_lambda():
+    rows = sensitivity_table()
+    assert len(rows) == 21 and rows[0]["lambda"] == 0.0 and rows[-1]["lambda"] == 1.0
+    with pytest.raises(ValueError):
+        scaled_sensitivities(1.5)
