@@ -82,6 +82,9 @@ class OptimumOptions:
         Relative agreement required between the Hermite-Simpson J and J*.
     distinct_tol : float
         Two optima of the same sign are the same if their J agree to this relative tolerance.
+    qp_guess : bool
+        Add the linearised minimum-torque QP (:func:`solvers.convex.linearised_min_torque`,
+        cvxpy) as one more start, named ``"qp"`` (only towards the case's own target).
 
     Notes
     -----
@@ -106,6 +109,7 @@ class OptimumOptions:
     hs_intervals: int = 200
     second_tol: float = 1e-7
     distinct_tol: float = 1e-6
+    qp_guess: bool = False
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -399,6 +403,15 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
         starts = {f"slerp:{name}": guesses[name]}
     else:
         starts = dict(guesses)
+    if options.qp_guess and terminal is None:
+        from .convex import linearised_min_torque
+
+        qp = linearised_min_torque(case)
+        if qp.get("status") in ("optimal", "optimal_inaccurate"):
+            M = np.asarray(qp["M"], float)  # piecewise constant: one per interval
+            traj = {"t": qp["t"], "q": qp["q"], "w": qp["w"], "M": np.vstack([M, M[-1:]])}
+            q_end = _continuous_sign(traj["q"])[-1]
+            starts["qp"] = (1 if np.dot(q_end, qT) >= 0 else -1, traj)
     for wname, traj in (warm_starts or {}).items():
         q_end = _continuous_sign(traj["q"])[-1]
         starts[f"warm:{wname}"] = (1 if np.dot(q_end, qT) >= 0 else -1, traj)
