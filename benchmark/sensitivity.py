@@ -1,0 +1,287 @@
+"""``slewbench sensitivity``: how the laws' cost, gaps and terminal errors move with one parameter.
+
+    slewbench sensitivity BASE_CASE --param dt --values 0.1,0.25,0.5,1,2 --out DIR
+
+For every value the base case is modified (below), each law is simulated and, unless
+``--no-optimum``, compared with the certified optimum (``gap``) and with the optimum to the
+terminal state the law reached (``gap_matched``). Output: ``sensitivity_<param>.csv``,
+``.md`` and ``.json`` in DIR, written atomically, with the code version, base-case hash and
+options.
+
+Parameters (the grid is data, :data:`PARAMS`):
+
+``dt``           sample period (s), through :meth:`Case.with_sample_period`: (qT, wT) stay fixed
+                 and qT_next is recomputed for each dt (NOTES section 4), so every dt aims at the
+                 same target state. T must be a whole multiple of dt.
+``w0_scale``     multiplies the initial body rate w0 (>= 0).
+``asymmetry``    a in [0, 1): principal inertia ``I_c diag(1 + a, 1, 1 - a)`` with ``I_c`` the
+                 base case's trace/3 (a <= 0.5 satisfies the triangle inequality; beyond, the
+                 body is unphysical and flagged ``physical = false``).
+``duration``     slew time T (s), a whole multiple of dt; (qT, wT) kept.
+``slew_angle``   eigen-angle (deg, in (0, 360)) of q0^-1 qT about the base case's eigen-axis;
+                 wT kept.
+``bias``         momentum-bias magnitude (N m s) along body ``[1, 1, 1]/sqrt(3)``.
+``noise_arcsec`` star-tracker noise, 1 sigma per axis (arcsec): Monte Carlo over ``--draws``
+                 seeded draws (seeds ``seed .. seed + draws - 1``), mean and std of each metric.
+
+The optimum does not depend on dt or on the measurement noise, so for those two parameters it
+is solved once for the base case and reused (only ``gap_matched`` needs a solve per run).
+Conventions: angles in degrees, rates deg/s, J_M in N^2 m^2 s (NOTES section 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from solvers.attitude import quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
+from solvers.simulate import SimulationOptions
+
+from .errors import InputError
+from .io import atomic_write_text, provenance, write_csv, write_json
+
+__all__ = ["PARAMS", "vary_case", "run_study", "write_study", "add_parser"]
+
+PARAMS = {
+    "dt": "sample period [s]",
+    "w0_scale": "initial-rate scale [-]",
+    "asymmetry": "inertia asymmetry a [-]",
+    "duration": "slew duration T [s]",
+    "slew_angle": "slew eigen-angle [deg]",
+    "bias": "momentum bias |h| [N m s]",
+    "noise_arcsec": "attitude noise 1-sigma [arcsec]",
+}
+
+METRICS = ("J_M", "gap", "gap_matched", "err_T_deg", "err_T_next_deg", "rate_err_T_deg_s",
+           "peak_torque", "Jr")
+
+
+def _whole_multiple(T, dt):
+    n = T / dt
+    return abs(n - round(n)) <= 1e-9 * max(1.0, n) and round(n) >= 1
+
+
+def vary_case(case, param, value):
+    """The base ``case`` with ``param`` set to ``value`` (see the module docstring).
+
+    Raises :class:`InputError` (field ``--values``) for a value the parameter cannot take.
+    """
+    bad = lambda msg: InputError(f"{param} = {value!r}: {msg}", field="--values")  # noqa: E731
+    if not math.isfinite(value):
+        raise bad("values must be finite")
+    if param == "dt":
+        if not value > 0:
+            raise bad("the sample period must be > 0")
+        if not _whole_multiple(case.duration, value):
+            raise bad(f"T = {case.duration:g} s is not a whole multiple of dt")
+        return case.with_sample_period(value)
+    if param == "w0_scale":
+        if value < 0:
+            raise bad("must be >= 0")
+        return case.with_changes(w0=np.asarray(case.w0) * value)
+    if param == "asymmetry":
+        if not 0 <= value < 1:
+            raise bad("must lie in [0, 1)")
+        ic = float(np.trace(case.inertia)) / 3.0
+        return case.with_changes(inertia=ic * np.array([1 + value, 1.0, 1 - value]))
+    if param == "duration":
+        if not value > 0:
+            raise bad("must be > 0")
+        if not _whole_multiple(value, case.sample_period):
+            raise bad(f"not a whole multiple of dt = {case.sample_period:g} s")
+        return case.with_changes(duration=value)
+    if param == "slew_angle":
+        if not 0 < value < 360:
+            raise bad("must lie in (0, 360) deg")
+        phi = rotvec_from_quat(quat_multiply(quat_conjugate(case.q0), case.qT))
+        ang = float(np.linalg.norm(phi))
+        axis = phi / ang if ang > 1e-12 else np.array([1.0, 0.0, 0.0])
+        qT = quat_multiply(case.q0, quat_from_rotvec(np.radians(value) * axis))
+        return case.with_changes(qT=qT)
+    if param == "bias":
+        return case.with_changes(momentum_bias=value * np.ones(3) / np.sqrt(3.0))
+    if param == "noise_arcsec":
+        if value < 0:
+            raise bad("must be >= 0")
+        return case
+    raise InputError(f"unknown parameter {param!r}; valid: {', '.join(PARAMS)}", field="--param")
+
+
+def _mean_std(values):
+    vals = [v for v in values if v is not None and math.isfinite(v)]
+    if not vals:
+        return None, None
+    return float(np.mean(vals)), float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0
+
+
+def run_study(base, param, values, options, draws=5, progress=None):
+    """Run the study; returns a JSON-ready dict with one row per (value, law).
+
+    ``options`` is a :class:`benchmark.run.RunOptions`; its simulation seed is the first seed
+    of the Monte Carlo draws for ``noise_arcsec``.
+    """
+    from .run import RunOptions, run_case
+
+    if param not in PARAMS:
+        raise InputError(f"unknown parameter {param!r}; valid: {', '.join(PARAMS)}",
+                         field="--param")
+    if param == "noise_arcsec" and draws < 1:
+        raise InputError("must be >= 1", field="--draws")
+    cases = [(v, vary_case(base, param, v)) for v in values]  # validate every value first
+    shared = None
+    if options.optimum is not None and param in ("dt", "noise_arcsec"):
+        from .optimum_cache import cached_optimum
+
+        shared = cached_optimum(base, options.optimum, options.cache_dir)
+    rows = []
+    for value, case in cases:
+        if progress is not None:
+            progress(f"{param} = {value:g}")
+        seeds = (range(options.simulation.seed, options.simulation.seed + draws)
+                 if param == "noise_arcsec" else [options.simulation.seed])
+        per_law = {}
+        optimum_J = None
+        for seed in seeds:
+            sim_opts = dataclasses.replace(
+                options.simulation, seed=seed,
+                noise_arcsec=value if param == "noise_arcsec" else options.simulation.noise_arcsec)
+            run_opts = dataclasses.replace(options, simulation=sim_opts)
+            outcome = _run_with_shared(case, run_opts, shared) if shared is not None else \
+                run_case(case, run_opts)
+            entry = outcome["entry"]
+            if "optimum" in entry:
+                optimum_J = entry["optimum"].get("J")
+            for law, m in entry["laws"].items():
+                per_law.setdefault(law, []).append(m)
+        for law, ms in per_law.items():
+            row = {"param": param, "value": float(value), "law": law,
+                   "status": ",".join(sorted({m["status"] for m in ms})), "draws": len(ms),
+                   "J_opt": optimum_J}
+            if param == "asymmetry":
+                row["physical"] = bool(value <= 0.5)
+            for key in METRICS:
+                mean, std = _mean_std([m.get(key) for m in ms])
+                row[key] = mean
+                if len(ms) > 1:
+                    row[key + "_std"] = std
+            rows.append(row)
+    return {**provenance(), "base_case": base.name, "base_case_sha256": base.sha256,
+            "param": param, "param_label": PARAMS[param], "values": [float(v) for v in values],
+            "draws": draws if param == "noise_arcsec" else 1,
+            "options": options.as_dict(), "rows": rows}
+
+
+def _run_with_shared(case, options, optimum):
+    """run_case with the given optimum (dt and noise do not change the optimal problem)."""
+    from .optimum_cache import cached_optimum
+    from .run import _gap, run_case
+
+    outcome = run_case(case, dataclasses.replace(options, optimum=None))
+    entry = outcome["entry"]
+    entry["optimum"] = {"J": optimum.J, "status": optimum.status}
+    certified = optimum.status == "certified"
+    for name, sim in outcome["laws"].items():
+        m = entry["laws"][name]
+        m["gap"] = _gap(sim.J_M, optimum.J) if certified else None
+        m["gap_matched"] = None
+        if sim.status != "ok" or not options.matched_gap:
+            continue
+        match = cached_optimum(case, options.optimum, options.cache_dir,
+                               warm_starts={name: sim.history}, terminal=(sim.q_T, sim.w_T))
+        if match.status == "certified":
+            m["gap_matched"] = _gap(sim.J_M, match.J)
+    outcome["optimum"] = optimum
+    return outcome
+
+
+_COLS = (("value", "{:g}"), ("law", "{}"), ("status", "{}"), ("J_M", "{:.6g}"),
+         ("gap", "{:+.4%}"), ("gap_matched", "{:+.4%}"), ("err_T_deg", "{:.3e}"),
+         ("err_T_next_deg", "{:.3e}"), ("rate_err_T_deg_s", "{:.3e}"), ("peak_torque", "{:.4g}"))
+
+
+def study_markdown(study) -> str:
+    cols = list(_COLS)
+    if study["draws"] > 1:
+        cols += [("J_M_std", "{:.3g}"), ("gap_std", "{:.3%}"), ("err_T_next_deg_std", "{:.3e}")]
+    head = [study["param_label"] if k == "value" else k for k, _ in cols]
+    out = [f"Sensitivity of {study['base_case']} to {study['param_label']}"
+           + (f" ({study['draws']} draws: mean, std)" if study["draws"] > 1 else ""), "",
+           "| " + " | ".join(head) + " |", "|" + "|".join("---:" for _ in cols) + "|"]
+    for r in study["rows"]:
+        cells = []
+        for k, f in cols:
+            v = r.get(k)
+            cells.append("-" if v is None else f.format(v))
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
+def write_study(study, out_dir) -> Path:
+    """Write ``sensitivity_<param>.{json,csv,md}`` atomically; returns the JSON path."""
+    out_dir = Path(out_dir)
+    stem = f"sensitivity_{study['param']}"
+    keys = ["param", "value", "law", "status", "draws", "J_opt"] + [
+        k for k in METRICS for k in (k, k + "_std")
+        if any(k in r for r in study["rows"])]
+    if study["param"] == "asymmetry":
+        keys.append("physical")
+    rows = [[r.get(k) for k in keys] for r in study["rows"]]
+    write_csv(out_dir / f"{stem}.csv", keys, rows,
+              [f"slewbench {study['version']} git {study['git_commit']}",
+               f"base case {study['base_case']} sha256 {study['base_case_sha256']}"])
+    atomic_write_text(out_dir / f"{stem}.md", study_markdown(study))
+    return write_json(out_dir / f"{stem}.json", study)
+
+
+def _parse_values(text):
+    values = []
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            continue
+        try:
+            values.append(float(item))
+        except ValueError:
+            raise InputError(f"{item!r} is not a number", field="--values") from None
+    if not values:
+        raise InputError("no value given", field="--values")
+    return values
+
+
+def _cmd(args):
+    from .casefile import load_case, resolve_case
+    from .cli import _run_options
+
+    base = load_case(resolve_case(args.case))
+    if args.param not in PARAMS:
+        raise InputError(f"unknown parameter {args.param!r}; valid: {', '.join(PARAMS)}",
+                         field="--param")
+    values = _parse_values(args.values)
+    if args.draws < 1:
+        raise InputError("must be >= 1", field="--draws")
+    options = _run_options(args)
+    study = run_study(base, args.param, values, options, draws=args.draws,
+                      progress=lambda s: print(f"{base.name}: {s} ...", file=sys.stderr,
+                                               flush=True))
+    path = write_study(study, args.out)
+    print(study_markdown(study))
+    print(f"wrote {path}")
+    return 0
+
+
+def add_parser(subparsers, add_common):
+    p = subparsers.add_parser(
+        "sensitivity", help="vary one parameter of a case and tabulate gaps and errors",
+        description=__doc__.split("\n\n")[0])
+    p.add_argument("case", help="base case name (cases/<name>.toml) or path")
+    p.add_argument("--param", required=True, help="one of: " + ", ".join(PARAMS))
+    p.add_argument("--values", required=True, help="comma-separated values")
+    p.add_argument("--draws", type=int, default=5,
+                   help="Monte Carlo draws per value for --param noise_arcsec (default 5)")
+    p.add_argument("--out", default="results/sensitivity", help="output directory")
+    add_common(p)
+    p.set_defaults(func=_cmd)
