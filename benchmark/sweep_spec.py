@@ -1,0 +1,459 @@
+"""Sweep specifications: TOML in, a validated :class:`SweepSpec` (cases + run options) out.
+
+A sweep spec names a family of cases, the laws and the solver options. Schema (every key below,
+nothing else; ``[grid]`` and ``[random]`` are mutually exclusive, exactly one is required)::
+
+    name = "paper-1-sample-period"   # optional, default the file's stem
+    description = "..."              # optional
+    laws = ["lagrange", "osculating"]   # optional, default both
+
+    [options]                        # optional table
+    optimum = true                   # solve the certified optimum and the gaps (default true)
+    max_solve_seconds = 120.0        # IPOPT wall-time limit per solve (s), > 0
+    noise_arcsec = 0.0               # star-tracker noise per axis, 1 sigma (arcsec), >= 0
+    seed = 0                         # seed of the measurement noise, integer >= 0
+    matched_gap = true               # also the gap to the optimum to the reached state
+    [options.optimum_options]        # optional: any field of solvers.optimum.OptimumOptions
+    search = false                   #   (type-checked against the field's default)
+
+    # either a grid: a base case and parameters with lists of values (cartesian product)
+    [grid]
+    base = "paper-1"                 # built-in case name, or a path (relative to this file)
+    [grid.parameters]
+    sample_period = [1.0, 0.5]       # s; (qT, wT) kept, qT_next recomputed (NOTES section 4)
+    duration = [60.0, 180.0]         # s; every duration a whole multiple of every period
+    w0_scale = [0.0, 1.0, 2.0]       # w0 := scale * base w0
+    wT_scale = [1.0]                 # wT := scale * base wT
+    inertia_scale = [1.0, 10.0]      # inertia := scale * base inertia
+    inertia_asymmetry = [0.0, 0.3]   # a in [0, 0.5]: inertia := tr(I)/3 diag(1 + a, 1, 1 - a)
+
+    # or a seeded random family (the arguments of benchmark.random_cases.random_cases)
+    [random]
+    n = 20                           # required, integer >= 1
+    seed = 7                         # required, integer >= 0
+    duration = 180.0                 # the rest optional, defaults as random_cases
+    sample_period = 1.0
+    max_rate_deg_s = 1.0
+    inertia_range = [1000.0, 5000.0]
+    slew_angle_range_deg = [0.0, 180.0]   # or "uniform" (qT uniform on SO(3), independent)
+    spherical = false
+    momentum_bias_max = 0.0
+
+    [aggregate]                      # optional: bin edges of aggregate.md's tables
+    bins = { slew_angle_deg = [0.0, 45.0, 90.0, 135.0, 180.0] }
+
+Grid semantics: parameters are applied in a fixed order (inertia, rates, then duration and
+sample period together), whatever their order in the file; the spec order only orders the
+cases (the last parameter varies fastest) and the CSV columns. A grid case keeps the base's
+(q0, qT, wT) and derives ``qT_next`` for its own sample period (``Case.with_changes``), so its
+``target_given`` is ``"wT"`` even at the base's own parameter values; its name is
+``<base>@<param>=<value>,...``. Random case ``i`` is ``random-<seed>-<i>`` as in
+:func:`~benchmark.random_cases.random_cases` and does not depend on ``n``.
+
+Aggregate bins: for a grid each parameter's values are its bins; ``slew_angle_deg`` (every case)
+is binned by ``aggregate.bins`` or by default edges 0, 45, 90, 135, 180 deg.
+
+Every error is an :class:`~benchmark.errors.InputError` naming the spec file and the dotted
+field, unknown names with the nearest valid one suggested and the valid ones listed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib
+
+from .errors import InputError
+
+__all__ = ["SweepSpec", "SweepCase", "load_spec", "spec_from_dict", "GRID_PARAMETERS",
+           "DEFAULT_SLEW_ANGLE_EDGES"]
+
+#: Grid parameters, in the order they are applied to the base case, with their checks.
+GRID_PARAMETERS = {
+    "inertia_scale": "positive",
+    "inertia_asymmetry": "asymmetry",
+    "w0_scale": "real",
+    "wT_scale": "real",
+    "duration": "positive",
+    "sample_period": "positive",
+}
+DEFAULT_SLEW_ANGLE_EDGES = (0.0, 45.0, 90.0, 135.0, 180.0)
+_MULTIPLE_RTOL = 1e-9
+_TOP_KEYS = ("name", "description", "laws", "options", "grid", "random", "aggregate")
+_OPTION_KEYS = ("optimum", "max_solve_seconds", "noise_arcsec", "seed", "matched_gap",
+                "optimum_options")
+_GRID_KEYS = ("base", "parameters")
+_RANDOM_KEYS = ("n", "seed", "duration", "sample_period", "max_rate_deg_s", "inertia_range",
+                "slew_angle_range_deg", "spherical", "momentum_bias_max")
+_AGGREGATE_KEYS = ("bins",)
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepCase:
+    """One case of a sweep: its position, the parameter values that made it, and the case."""
+
+    index: int
+    params: dict
+    case: object  # solvers.case.Case
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep: ``cases`` (list of :class:`SweepCase`), ``options`` (RunOptions)."""
+
+    name: str
+    description: str
+    kind: str  # "grid" or "random"
+    parameters: tuple  # names of the parameter columns, in CSV order
+    cases: list
+    options: object  # benchmark.run.RunOptions (cache_dir filled in by the caller)
+    bins: dict  # column -> bin edges (numeric) or None (each value is a bin)
+    source: dict  # the parsed TOML
+    path: str | None = None
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(json.dumps(self.source, sort_keys=True, default=str)
+                              .encode()).hexdigest()
+
+
+# ------------------------------------------------------------------------------------------
+def load_spec(path) -> SweepSpec:
+    """Read and validate a sweep spec file (see the module docstring)."""
+    try:
+        text = Path(path).read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read sweep spec: {exc.strerror or exc}", path=path) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text (byte {exc.start})", path=path) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        from .casefile import _toml_message
+
+        raise InputError(_toml_message(exc), path=path) from None
+    return spec_from_dict(data, path=path)
+
+
+def spec_from_dict(data, path=None) -> SweepSpec:
+    """Validate parsed spec data (``tomllib`` output) and build the cases."""
+    return _SpecReader(path).spec(data)
+
+
+def _kind(value) -> str:
+    from .casefile import _kind as kind
+
+    return kind(value)
+
+
+def _suggest(key, allowed) -> str:
+    close = difflib.get_close_matches(key.lower(), [a.lower() for a in allowed], n=1,
+                                      cutoff=0.6)
+    hint = ""
+    if close:
+        hint = f"; did you mean {next(a for a in allowed if a.lower() == close[0])!r}?"
+    return f"{hint} (valid: {', '.join(allowed)})"
+
+
+class _SpecReader:
+    def __init__(self, path):
+        self.path = path
+
+    def error(self, field, message):
+        return InputError(message, path=self.path, field=field)
+
+    def table(self, value, field, allowed):
+        if not isinstance(value, dict):
+            raise self.error(field or None, f"{field or 'sweep spec'} must be a table, got "
+                                            f"{_kind(value)}")
+        for key in value:
+            if key not in allowed:
+                what = "parameter" if field == "grid.parameters" else "key"
+                raise self.error(f"{field}.{key}" if field else key,
+                                 f"unknown {what} {key!r}" + _suggest(key, allowed))
+        return value
+
+    def number(self, value, field, check="real"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(field, f"expected a number, got {_kind(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            raise self.error(field, "values must be finite")
+        if check == "positive" and not x > 0:
+            raise self.error(field, f"must be positive, got {x:g}")
+        if check == "nonnegative" and not x >= 0:
+            raise self.error(field, f"must be >= 0, got {x:g}")
+        if check == "asymmetry" and not 0.0 <= x <= 0.5:
+            raise self.error(field, f"inertia_asymmetry must be in [0, 0.5] (the triangle "
+                                    f"inequality), got {x:g}")
+        return x
+
+    def integer(self, value, field, minimum=0):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(field, f"expected an integer, got {_kind(value)}")
+        if value < minimum:
+            raise self.error(field, f"must be >= {minimum}, got {value}")
+        return value
+
+    def boolean(self, value, field):
+        if not isinstance(value, bool):
+            raise self.error(field, f"expected true or false, got {_kind(value)}")
+        return value
+
+    def string(self, value, field):
+        if not isinstance(value, str):
+            raise self.error(field, f"expected a string, got {_kind(value)}")
+        return value
+
+    def pair(self, value, field):
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.error(field, f"expected [lo, hi] (an array of 2 numbers), got "
+                                    f"{_kind(value)}")
+        return tuple(self.number(v, f"{field}[{i}]") for i, v in enumerate(value))
+
+    # ------------------------------------------------------------------ top level
+    def spec(self, data):
+        self.table(data, "", _TOP_KEYS)
+        default_name = Path(self.path).stem if self.path is not None else "sweep"
+        name = self.string(data.get("name", default_name), "name")
+        description = self.string(data.get("description", ""), "description")
+        laws = self.laws(data.get("laws", ["lagrange", "osculating"]))
+        options = self.options(data.get("options", {}), laws)
+        has_grid, has_random = "grid" in data, "random" in data
+        if has_grid == has_random:
+            raise self.error(None, "give exactly one of the tables [grid] and [random]"
+                             + (", not both" if has_grid else ""))
+        if has_grid:
+            kind = "grid"
+            parameters, cases = self.grid(data["grid"])
+        else:
+            kind = "random"
+            parameters, cases = self.random(data["random"])
+        bins = {p: None for p in parameters if kind == "grid"}
+        bins["slew_angle_deg"] = list(DEFAULT_SLEW_ANGLE_EDGES)
+        bins.update(self.aggregate(data.get("aggregate", {}), parameters))
+        return SweepSpec(name=name, description=description, kind=kind,
+                         parameters=tuple(parameters), cases=cases, options=options,
+                         bins=bins, source=data,
+                         path=None if self.path is None else str(self.path))
+
+    def laws(self, value):
+        from solvers.laws import get_law
+
+        if not isinstance(value, list) or not value:
+            raise self.error("laws", f"expected a non-empty array of law names, got "
+                                     f"{_kind(value)}")
+        for i, name in enumerate(value):
+            self.string(name, f"laws[{i}]")
+            try:
+                get_law(name)
+            except ValueError as exc:
+                raise self.error(f"laws[{i}]", str(exc)) from None
+        if len(set(value)) != len(value):
+            raise self.error("laws", f"duplicate law names in {value}")
+        return tuple(value)
+
+    def options(self, value, laws):
+        from solvers.simulate import SimulationOptions
+
+        from .run import RunOptions
+
+        self.table(value, "options", _OPTION_KEYS)
+        f = "options."
+        optimum = self.boolean(value.get("optimum", True), f + "optimum")
+        noise = self.number(value.get("noise_arcsec", 0.0), f + "noise_arcsec", "nonnegative")
+        seed = self.integer(value.get("seed", 0), f + "seed")
+        matched = self.boolean(value.get("matched_gap", True), f + "matched_gap")
+        extra = {}
+        if "max_solve_seconds" in value:
+            extra["max_solve_seconds"] = self.number(value["max_solve_seconds"],
+                                                     f + "max_solve_seconds", "positive")
+        if "optimum_options" in value:
+            extra.update(self.optimum_options(value["optimum_options"]))
+        if extra and not optimum:
+            key = "max_solve_seconds" if "max_solve_seconds" in extra else "optimum_options"
+            raise self.error(f + key, "given but options.optimum is false")
+        opt = None
+        if optimum:
+            from solvers.optimum import OptimumOptions
+
+            opt = OptimumOptions(**extra)
+        return RunOptions(laws=laws,
+                          simulation=SimulationOptions(noise_arcsec=noise, seed=seed),
+                          optimum=opt, matched_gap=matched)
+
+    def optimum_options(self, value):
+        from solvers.optimum import OptimumOptions
+
+        fields = {fl.name: fl.default for fl in dataclasses.fields(OptimumOptions)}
+        field = "options.optimum_options"
+        self.table(value, field, tuple(fields))
+        out = {}
+        for key, given in value.items():
+            default, where = fields[key], f"{field}.{key}"
+            if isinstance(default, bool):
+                out[key] = self.boolean(given, where)
+            elif isinstance(default, int):
+                out[key] = self.integer(given, where, minimum=1)
+            elif isinstance(default, float):
+                out[key] = self.number(given, where, "positive")
+            elif isinstance(default, tuple):
+                if not isinstance(given, list) or not given:
+                    raise self.error(where, f"expected a non-empty array, got {_kind(given)}")
+                out[key] = tuple(self.integer(v, f"{where}[{i}]", minimum=-10**6)
+                                 for i, v in enumerate(given))
+        return out
+
+    # ------------------------------------------------------------------ families
+    def base_case(self, value):
+        from .casefile import load_case, resolve_case
+
+        text = self.string(value, "grid.base")
+        path = resolve_case(text) if not (text.endswith(".toml") or "/" in text) else Path(text)
+        if not path.is_absolute() and self.path is not None and (text.endswith(".toml")
+                                                                 or "/" in text):
+            beside = Path(self.path).parent / path
+            if beside.exists():
+                path = beside
+        try:
+            return load_case(path)
+        except InputError as exc:
+            raise self.error("grid.base", f"base case: {exc}") from None
+
+    def grid(self, value):
+        self.table(value, "grid", _GRID_KEYS)
+        if "base" not in value:
+            raise self.error("grid.base", "missing required key")
+        if "parameters" not in value:
+            raise self.error("grid.parameters", "missing required table (empty grid)")
+        try:
+            base = self.base_case(value["base"])
+        except InputError as exc:
+            if exc.path == self.path:
+                raise
+            raise self.error("grid.base", str(exc)) from None
+        params = self.table(value["parameters"], "grid.parameters", tuple(GRID_PARAMETERS))
+        if not params:
+            raise self.error("grid.parameters", "empty grid: give at least one parameter "
+                             f"(valid: {', '.join(GRID_PARAMETERS)})")
+        values = {}
+        for key, items in params.items():
+            field = f"grid.parameters.{key}"
+            if not isinstance(items, list):
+                raise self.error(field, f"expected an array of values, got {_kind(items)}")
+            if not items:
+                raise self.error(field, "empty list of values (empty grid)")
+            vals = [self.number(v, f"{field}[{i}]", GRID_PARAMETERS[key])
+                    for i, v in enumerate(items)]
+            if len(set(vals)) != len(vals):
+                dup = next(v for v in vals if vals.count(v) > 1)
+                raise self.error(field, f"duplicate value {dup:g}")
+            values[key] = vals
+        names = list(values)
+        combos = list(itertools.product(*(values[k] for k in names)))
+        # consistency: every duration a whole multiple of every sample period
+        durations = values.get("duration", [base.duration])
+        periods = values.get("sample_period", [base.sample_period])
+        for T in durations:
+            for dt in periods:
+                n = round(T / dt)
+                if n < 1 or abs(T - n * dt) > _MULTIPLE_RTOL * T:
+                    field = "grid.parameters." + ("sample_period" if "sample_period" in values
+                                                  else "duration")
+                    raise self.error(field, f"inconsistent grid: duration {T:g} s is not a "
+                                            f"whole multiple of sample_period {dt:g} s")
+        cases = []
+        for index, combo in enumerate(combos):
+            setting = dict(zip(names, combo))
+            cases.append(SweepCase(index, setting, apply_parameters(base, setting)))
+        return names, cases
+
+    def random(self, value):
+        from .random_cases import random_case
+
+        self.table(value, "random", _RANDOM_KEYS)
+        f = "random."
+        for key in ("n", "seed"):
+            if key not in value:
+                raise self.error(f + key, "missing required key")
+        n = self.integer(value["n"], f + "n", minimum=1)
+        seed = self.integer(value["seed"], f + "seed")
+        kwargs = {}
+        for key in ("duration", "sample_period"):
+            if key in value:
+                kwargs[key] = self.number(value[key], f + key, "positive")
+        for key in ("max_rate_deg_s", "momentum_bias_max"):
+            if key in value:
+                kwargs[key] = self.number(value[key], f + key, "nonnegative")
+        if "inertia_range" in value:
+            kwargs["inertia_range"] = self.pair(value["inertia_range"], f + "inertia_range")
+        if "slew_angle_range_deg" in value:
+            raw = value["slew_angle_range_deg"]
+            if raw == "uniform":
+                kwargs["slew_angle_range_deg"] = None
+            elif isinstance(raw, str):
+                raise self.error(f + "slew_angle_range_deg",
+                                 f"expected [lo, hi] or \"uniform\", got {_kind(raw)}")
+            else:
+                kwargs["slew_angle_range_deg"] = self.pair(raw, f + "slew_angle_range_deg")
+        if "spherical" in value:
+            kwargs["spherical"] = self.boolean(value["spherical"], f + "spherical")
+        try:
+            random_case(seed, 0, **kwargs)
+        except ValueError as exc:
+            raise self.error("random", str(exc)) from None
+        cases = [SweepCase(i, {"seed": seed, "index": i}, random_case(seed, i, **kwargs))
+                 for i in range(n)]
+        return ["seed", "index"], cases
+
+    def aggregate(self, value, parameters):
+        self.table(value, "aggregate", _AGGREGATE_KEYS)
+        bins = value.get("bins", {})
+        allowed = tuple(["slew_angle_deg", *parameters])
+        self.table(bins, "aggregate.bins", allowed)
+        out = {}
+        for key, edges in bins.items():
+            field = f"aggregate.bins.{key}"
+            if not isinstance(edges, list) or len(edges) < 2:
+                raise self.error(field, f"expected an array of >= 2 bin edges, got "
+                                        f"{_kind(edges)}")
+            vals = [self.number(v, f"{field}[{i}]") for i, v in enumerate(edges)]
+            if any(b <= a for a, b in zip(vals, vals[1:])):
+                raise self.error(field, "bin edges must increase strictly")
+            out[key] = vals
+        return out
+
+
+def apply_parameters(base, setting):
+    """The base case with grid parameter values applied (see the module docstring)."""
+    inertia = np.array(base.inertia)
+    w0, wT = np.array(base.w0), np.array(base.wT)
+    changes = {}
+    if "inertia_scale" in setting:
+        inertia = inertia * setting["inertia_scale"]
+    if "inertia_asymmetry" in setting:
+        a = setting["inertia_asymmetry"]
+        inertia = np.trace(inertia) / 3.0 * np.diag([1.0 + a, 1.0, 1.0 - a])
+    if "w0_scale" in setting:
+        w0 = w0 * setting["w0_scale"]
+    if "wT_scale" in setting:
+        wT = wT * setting["wT_scale"]
+    for key in ("duration", "sample_period"):
+        if key in setting:
+            changes[key] = setting[key]
+    label = ",".join(f"{k}={v!r}" for k, v in setting.items())
+    return base.with_changes(name=f"{base.name}@{label}", inertia=inertia, w0=w0, wT=wT,
+                             description=f"{base.name} with {label}",
+                             source=f"sweep grid on {base.name} ({base.sha256[:12]})",
+                             **changes)
