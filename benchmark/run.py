@@ -40,6 +40,7 @@ class RunOptions:
     optimum: object | None = None  # solvers.optimum.OptimumOptions
     cache_dir: str | None = None
     matched_gap: bool = True
+    curvature_audit: bool = True
 
     def as_dict(self) -> dict:
         return {
@@ -47,6 +48,7 @@ class RunOptions:
             "simulation": self.simulation.as_dict(),
             "optimum": None if self.optimum is None else self.optimum.as_dict(),
             "matched_gap": self.matched_gap,
+            "curvature_audit": self.curvature_audit,
         }
 
 
@@ -70,6 +72,20 @@ def _trajectory_measures(case, optimum) -> dict:
     w_dot = angular_acceleration(case.inertia, case.inertia_inv, case.momentum_bias, w, M)
     return {"peak_torque": float(np.max(np.linalg.norm(M, axis=1))),
             "Jr": float(np.trapezoid(np.linalg.norm(w_dot, axis=1), t))}
+
+
+def _curvature_audit(case) -> dict:
+    """Eq 51 audit (cvxpy QP): min of int phi''^2 through the four control points at k = 0
+    over [-dt, T + dt], against the single 4-point cubic's value."""
+    from solvers.convex import curvature_audit
+
+    try:
+        audit = curvature_audit(case)
+    except Exception as exc:  # a QP failure is a result, not a crash
+        return {"status": "failed", "message": str(exc)}
+    return {"status": audit["status"], "ratio": audit["ratio_total"],
+            "ratio_per_axis": list(audit["ratio"]), "J_min": audit["J_min_total"],
+            "J_cubic": audit["J_cubic_total"], "J_natural_spline": audit["J_spline_total"]}
 
 
 def run_case(case, options: RunOptions) -> dict:
@@ -118,6 +134,8 @@ def run_case(case, options: RunOptions) -> dict:
             }
             if match.status == "certified":
                 law_entry["gap_matched"] = _gap(sim.J_M, match.J)
+    if options.curvature_audit:
+        entry["curvature_audit"] = _curvature_audit(case)
     entry["seconds"] = time.perf_counter() - started
     return {"entry": entry, "laws": sims, "optimum": optimum, "matched": matched, "case": case}
 

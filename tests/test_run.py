@@ -1,0 +1,114 @@
+"""End to end: `slewbench run` on every shipped case, the optimum certified, gaps consistent."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from benchmark.casefile import builtin_case_names
+from benchmark.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = ["paper-1", "paper-2", "paper-3", "spherical-rest", "principal-axis-rest"]
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    cache = tmp_path_factory.mktemp("cache")
+    code = main(["run", *SHIPPED, "--out", str(out), "--cache-dir", str(cache)])
+    assert code == 0
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_shipped_cases_are_the_expected_ones():
+    assert set(SHIPPED) <= set(builtin_case_names())
+
+
+def test_summary_interface_keys(full_run):
+    _, summary = full_run
+    assert {"version", "git_commit", "cases", "options"} <= set(summary)
+    for case in summary["cases"]:
+        assert {"name", "case_sha256", "slew_angle_deg", "laws", "optimum"} <= set(case)
+        assert len(case["case_sha256"]) == 64
+        for law in ("lagrange", "osculating"):
+            assert {"status", "J_M", "Jr", "peak_torque", "err_T_deg", "err_T_next_deg",
+                    "rate_err_T_deg_s", "gap", "gap_matched"} <= set(case["laws"][law])
+        assert {"status", "J", "rel_error", "sign", "iterations", "solve_seconds",
+                "local_optima", "resim"} <= set(case["optimum"])
+
+
+def test_every_shipped_case_certified_and_reintegrated(full_run):
+    _, summary = full_run
+    for case in summary["cases"]:
+        opt = case["optimum"]
+        assert opt["status"] == "certified", (case["name"], opt["message"])
+        assert opt["rel_error"] < 1e-9
+        assert abs(opt["resim"]["J"] - opt["J"]) / opt["J"] < 1e-7
+        assert all({"J", "sign", "guess", "status"} <= set(lo) for lo in opt["local_optima"])
+
+
+def test_gaps(full_run):
+    _, summary = full_run
+    by_name = {c["name"]: c for c in summary["cases"]}
+    for case in summary["cases"]:
+        for law, m in case["laws"].items():
+            assert m["gap"] == pytest.approx((m["J_M"] - case["optimum"]["J"]) / case["optimum"]["J"])
+            assert m["gap_matched"] >= -1e-6, (case["name"], law)
+    # analytic anchors: the osculating law is the optimum of a rest-to-rest eigen-axis slew
+    for name in ("spherical-rest", "principal-axis-rest"):
+        assert abs(by_name[name]["laws"]["osculating"]["gap"]) < 1e-6
+    # NOTES section 5: on paper case 2 the polynomial laws spend about three times J*
+    assert 2.5 < by_name["paper-2"]["laws"]["lagrange"]["J_M"] / by_name["paper-2"]["optimum"]["J"] < 4
+    # the lagrange law misses the target rate on paper case 1 and spends less than J*
+    assert by_name["paper-1"]["laws"]["lagrange"]["gap"] < 0
+
+
+def test_curvature_audit_in_summary(full_run):
+    _, summary = full_run
+    for case in summary["cases"]:
+        audit = case["curvature_audit"]
+        assert audit["status"] == "optimal" and 0.9 < audit["ratio"] <= 1.0 + 1e-9
+
+
+def test_csv_histories(full_run):
+    out, summary = full_run
+    for case in summary["cases"]:
+        for name in ("lagrange", "osculating", "optimum"):
+            path = out / case["name"] / f"{name}.csv"
+            lines = path.read_text().splitlines()
+            comments = [line for line in lines if line.startswith("#")]
+            assert any(case["case_sha256"] in line for line in comments)
+            assert any("git" in line for line in comments)
+            rows = list(csv.DictReader(line for line in lines if not line.startswith("#")))
+            assert float(rows[0]["t_s"]) == 0.0
+            assert float(rows[-1]["t_s"]) == pytest.approx(case["duration"])
+            if name == "lagrange":
+                assert "w_err_x_deg_s" in rows[0] and "wdot_err_z_deg_s2" in rows[0]
+
+
+def test_python_m_benchmark_is_the_same_command(tmp_path):
+    out = tmp_path / "r"
+    proc = subprocess.run([sys.executable, "-m", "benchmark", "run", "spherical-rest",
+                           "--no-optimum", "--laws", "osculating", "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "spherical-rest" in proc.stdout and "osculating" in proc.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert "optimum" not in summary["cases"][0]
+    assert list(summary["cases"][0]["laws"]) == ["osculating"]
+
+
+def test_user_case_file_path(tmp_path):
+    text = (ROOT / "cases" / "spherical-rest.toml").read_text().replace(
+        'name = "spherical-rest"', 'name = "my-case"').replace("duration = 60.0",
+                                                               "duration = 20.0")
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    out = tmp_path / "r"
+    assert main(["run", str(path), "--no-optimum", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["cases"][0]["name"] == "my-case"
