@@ -1,0 +1,189 @@
+"""Sensitivity of the optimal cost J* to the case parameters (envelope theorem, CasADi).
+
+At a regular local optimum x*(p) of ``min f(x; p) s.t. g(x; p) in [lbg, ubg]`` the derivative of
+the optimal value is the partial derivative of the Lagrangian (envelope theorem)::
+
+    d f*/dp = d/dp [ f(x; p) + lam_g^T g(x; p) ] at (x*, lam_g*),
+
+which IPOPT/CasADi return as the ``lam_p`` output of ``nlpsol`` (sign checked against finite
+differences in tests/test_sensitivity.py: ``d f*/dp = -lam_p`` in CasADi's convention, see
+:data:`LAM_P_SIGN`). The NLP is :mod:`solvers.transcription_lgr` (not modified here), whose
+parameters are scaled: ``p = [I/I_c, h T/I_c, q0, T w0, +-qT, T wT]`` with ``I_c = trace(I)/3``,
+and ``J* = I_c^2 / T^3 f*``. The chain rule to physical parameters theta is
+
+    dJ*/dtheta = d(I_c^2/T^3)/dtheta f* + I_c^2/T^3 (d f*/dp) . dp/dtheta,
+
+with ``dp/dtheta`` by central differences of :func:`scaled_parameters` (a rational map, so the
+differences are exact to rounding).
+
+Parameters reported (SI, radians; J* in N^2 m^2 s):
+
+* ``inertia[i]`` -- principal moment I_ii (kg m^2), other entries fixed;
+* ``duration`` -- T (s) with (q0, w0, qT, wT) fixed;
+* ``w0[i]``, ``wT[i]`` -- body-rate components (rad/s);
+* ``q0_rot[i]``, ``qT_rot[i]`` -- small body-frame rotation ``q (x) exp(eps e_i)`` of the
+  initial / target attitude (rad); quaternions ``[x, y, z, w]``, inertial to body;
+* ``bias[i]`` -- momentum bias (N m s).
+
+The optimum is re-solved once, warm-started from the given optimum's trajectory on the mesh of
+its certification (a few IPOPT iterations), to obtain the multipliers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .attitude import quat_multiply
+from .optimum import OptimumOptions, _trajectory_to_lgr
+from .transcription_lgr import get_lgr, scaled_parameters
+
+__all__ = ["optimum_sensitivity", "resolve_J", "format_markdown", "PARAMETERS", "LAM_P_SIGN"]
+
+#: ``d f*/dp = LAM_P_SIGN * lam_p`` (CasADi's Lagrangian is f + lam_g^T g, lam_p = -grad_p L? ;
+#: fixed by the finite-difference test).
+LAM_P_SIGN = -1.0
+
+PARAMETERS = tuple([f"inertia[{i}]" for i in range(3)] + ["duration"]
+                   + [f"w0[{i}]" for i in range(3)] + [f"wT[{i}]" for i in range(3)]
+                   + [f"q0_rot[{i}]" for i in range(3)] + [f"qT_rot[{i}]" for i in range(3)]
+                   + [f"bias[{i}]" for i in range(3)])
+
+
+def _physical(case, sign):
+    return dict(inertia=np.array(case.inertia, float), bias=np.array(case.momentum_bias, float),
+                T=float(case.duration), q0=np.array(case.q0, float), w0=np.array(case.w0, float),
+                qT=sign * np.array(case.qT, float), wT=np.array(case.wT, float))
+
+
+def _perturb(phys, name, eps):
+    """Copy of the physical parameters with ``name`` moved by ``eps`` (see module docstring)."""
+    d = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in phys.items()}
+    base, _, idx = name.partition("[")
+    i = int(idx[:-1]) if idx else None
+    if base == "inertia":
+        d["inertia"][i, i] += eps
+    elif base == "duration":
+        d["T"] += eps
+    elif base in ("w0", "wT", "bias"):
+        d[base][i] += eps
+    elif base in ("q0_rot", "qT_rot"):
+        key = base[:2]
+        e = np.zeros(3)
+        e[i] = eps
+        # exp(eps e_i) to first order and beyond: exact half-angle quaternion
+        dq = np.concatenate([np.sin(eps / 2) * e / (eps if eps else 1.0), [np.cos(eps / 2)]])
+        d[key] = quat_multiply(d[key], dq)
+    else:
+        raise ValueError(f"unknown parameter {name!r}; valid: {', '.join(PARAMETERS)}")
+    return d
+
+
+def _scaled(phys):
+    p, ic = scaled_parameters(phys["inertia"], phys["bias"], phys["T"], phys["q0"], phys["w0"],
+                              phys["qT"], phys["wT"])
+    return p, ic**2 / phys["T"] ** 3
+
+
+def _step(phys, name):
+    base = name.partition("[")[0]
+    if base == "inertia":
+        return 1e-6 * float(np.trace(phys["inertia"]) / 3)
+    if base == "duration":
+        return 1e-6 * phys["T"]
+    if base in ("w0", "wT"):
+        return 1e-6 / phys["T"]
+    if base == "bias":
+        return 1e-6 * float(np.trace(phys["inertia"]) / 3) / phys["T"]
+    return 1e-6
+
+
+def _setup(case, optimum):
+    data = optimum.to_dict()
+    opts = dict(data.get("options") or {})
+    opts["windings"] = tuple(opts.get("windings", (0,)))
+    options = OptimumOptions(**{k: v for k, v in opts.items()
+                                if k in {f.name for f in dataclasses.fields(OptimumOptions)}})
+    meshes = (data.get("certification") or {}).get("meshes") or []
+    N = int(meshes[-1]["N"]) if meshes else options.mesh_intervals
+    tr = get_lgr(N, options.degree, options.ipopt_options())
+    x0, _ = _trajectory_to_lgr(tr, optimum.trajectory, case)
+    sign = int(data.get("sign") or 1)
+    return tr, x0, sign
+
+
+def _solve(tr, x0, p):
+    sol = tr.solver(x0=x0, p=p, lbg=tr.lbg, ubg=tr.ubg)
+    stats = tr.solver.stats()
+    ok = bool(stats.get("success", False))
+    return (float(sol["f"]), np.array(sol["x"]).ravel(), np.array(sol["lam_p"]).ravel(), ok,
+            str(stats.get("return_status")))
+
+
+def resolve_J(case, optimum, name=None, eps=0.0, x0=None):
+    """J* re-solved (warm start) with parameter ``name`` moved by ``eps``: the local optimum
+    function J*(theta) whose derivative :func:`optimum_sensitivity` returns."""
+    tr, xw, sign = _setup(case, optimum)
+    phys = _physical(case, sign)
+    if name is not None:
+        phys = _perturb(phys, name, eps)
+    p, jfac = _scaled(phys)
+    f, x, _, ok, status = _solve(tr, xw if x0 is None else x0, p)
+    if not ok:
+        raise RuntimeError(f"re-solve failed: {status}")
+    return f * jfac
+
+
+def optimum_sensitivity(case, optimum, parameters=PARAMETERS):
+    """dJ*/dtheta of a solved optimum (see the module docstring).
+
+    Parameters
+    ----------
+    case : Case
+    optimum : OptimumResult or CachedOptimum
+        The certified optimum of ``case`` (its trajectory is the warm start).
+    parameters : sequence of str
+
+    Returns
+    -------
+    dict
+        ``J`` (re-solved J*), ``N`` (mesh), ``status``, ``gradient`` {name: dJ*/dtheta},
+        ``elasticity`` {name: theta/J* dJ*/dtheta} where theta != 0, and the units.
+    """
+    tr, x0, sign = _setup(case, optimum)
+    phys = _physical(case, sign)
+    p, jfac = _scaled(phys)
+    f, x, lam_p, ok, status = _solve(tr, x0, p)
+    dfdp = LAM_P_SIGN * lam_p
+    grad, elas = {}, {}
+    for name in parameters:
+        h = _step(phys, name)
+        pp, jp = _scaled(_perturb(phys, name, h))
+        pm, jm = _scaled(_perturb(phys, name, -h))
+        dpdt = (pp - pm) / (2 * h)
+        djfac = (jp - jm) / (2 * h)
+        grad[name] = float(djfac * f + jfac * dfdp @ dpdt)
+        base, _, idx = name.partition("[")
+        theta = {"inertia": lambda i: phys["inertia"][i, i], "duration": lambda i: phys["T"],
+                 "w0": lambda i: phys["w0"][i], "wT": lambda i: phys["wT"][i],
+                 "bias": lambda i: phys["bias"][i]}.get(base)
+        if theta is not None:
+            val = float(theta(int(idx[:-1]) if idx else 0))
+            if val != 0:
+                elas[name] = grad[name] * val / (f * jfac)
+    return {"case": case.name, "case_sha256": case.sha256, "J": f * jfac, "N": tr.N,
+            "degree": tr.degree, "sign": sign, "converged": ok, "status": status,
+            "gradient": grad, "elasticity": elas,
+            "units": "J* in N^2 m^2 s; per kg m^2, s, rad/s, rad, N m s"}
+
+
+def format_markdown(sens) -> str:
+    lines = [f"dJ*/dtheta for `{sens['case']}` (J* = {sens['J']:.8g} N^2 m^2 s, LGR mesh "
+             f"N = {sens['N']}, degree {sens['degree']}; {sens['status']})", "",
+             "| parameter theta | dJ*/dtheta | elasticity (theta/J*) dJ*/dtheta |",
+             "|---|---:|---:|"]
+    for k, v in sens["gradient"].items():
+        e = sens["elasticity"].get(k)
+        lines.append(f"| {k} | {v:.6g} | {'-' if e is None else f'{e:.4g}'} |")
+    return "\n".join(lines)
