@@ -70,3 +70,50 @@ def test_table_and_bad_lambda():
     assert len(rows) == 21 and rows[0]["lambda"] == 0.0 and rows[-1]["lambda"] == 1.0
     with pytest.raises(ValueError):
         scaled_sensitivities(1.5)
+
+
+# ---------------------------------------------------------------------------------------------
+# sensitivity of the optimum (envelope theorem) vs finite differences of re-solved J*
+# ---------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def sphere_optimum():
+    from benchmark.casefile import load_case, resolve_case
+    from solvers.optimum import OptimumOptions, solve_optimum
+
+    case = load_case(resolve_case("spherical-rest"))
+    opt = solve_optimum(case, OptimumOptions(search=False, second_transcription=False))
+    assert opt.status in ("certified", "unconverged") and np.isfinite(opt.J)
+    return case, opt
+
+
+def test_optimum_sensitivity_analytic_sphere(sphere_optimum):
+    """Analytic anchor (NOTES section 5): J* = 12 I^2 Phi^2 / T^3 for a rest-to-rest slew of a
+    spherical body, so dJ*/dT = -3 J*/T, sum_i dJ*/dI_ii = 2 J*/I (uniform scaling of the
+    inertia) and dJ*/dPhi = 2 J*/Phi (rotation of qT about the eigen-axis)."""
+    from solvers.attitude import rotvec_from_quat
+    from solvers.optimum_sensitivity import optimum_sensitivity
+
+    case, opt = sphere_optimum
+    s = optimum_sensitivity(case, opt)
+    J, T, I = s["J"], case.duration, 1000.0
+    phi = rotvec_from_quat(case.qT)
+    Phi = np.linalg.norm(phi)
+    assert J == pytest.approx(12 * I**2 * Phi**2 / T**3, rel=1e-8)
+    g = s["gradient"]
+    assert g["duration"] == pytest.approx(-3 * J / T, rel=1e-6)
+    assert sum(g[f"inertia[{i}]"] for i in range(3)) == pytest.approx(2 * J / I, rel=1e-6)
+    # qT -> qT exp(eps e_i): in the body frame at T the eigen-axis has the same components
+    dphi = sum(g[f"qT_rot[{i}]"] * phi[i] / Phi for i in range(3))
+    assert dphi == pytest.approx(2 * J / Phi, rel=1e-6)
+
+
+@pytest.mark.parametrize("name,h", [("inertia[1]", 1.0), ("duration", 0.01), ("w0[0]", 1e-5),
+                                    ("wT[2]", 1e-5), ("q0_rot[1]", 1e-5), ("qT_rot[0]", 1e-5),
+                                    ("bias[2]", 0.01)])
+def test_optimum_sensitivity_matches_finite_differences(sphere_optimum, name, h):
+    from solvers.optimum_sensitivity import optimum_sensitivity, resolve_J
+
+    case, opt = sphere_optimum
+    g = optimum_sensitivity(case, opt, parameters=[name])["gradient"][name]
+    fd = (resolve_J(case, opt, name, h) - resolve_J(case, opt, name, -h)) / (2 * h)
+    assert g == pytest.approx(fd, rel=1e-5, abs=1e-7 * abs(opt.J))
