@@ -41,7 +41,9 @@ With Dask, a worker death is retried by the scheduler up to its ``allowed-failur
 ``--dask local``) and then once more by the sweep.
 
 Test hook: ``SLEWBENCH_SWEEP_CRASH="<case name>"`` makes the worker process running that case
-``os._exit(70)`` on its first attempt; ``"<case name>:always"`` on every attempt. The sweep
+``os._exit(70)`` on its first attempt; ``"<case name>:always"`` on every attempt;
+``"<case name>:raise"`` raises ``RuntimeError`` in the worker; several entries separated by
+commas. The sweep
 process reads the variable and passes it with the task, so it works on any executor that runs
 tasks in separate processes.
 
@@ -143,9 +145,12 @@ def evaluate_task(items, options, attempt=0, crash=None):
     An outcome is ``{"index", "status", "message", "laws", "optimum", "seconds"}``; ``laws``
     maps each law to its metrics (plus ``gap``/``gap_matched`` with the optimum on).
     """
-    if crash:
-        name, _, mode = crash.partition(":")
-        if any(case.name == name for _, case in items) and (attempt == 0 or mode == "always"):
+    names = {case.name for _, case in items}
+    for entry in (crash or "").split(","):
+        name, _, mode = entry.strip().partition(":")
+        if name in names and mode == "raise":
+            raise RuntimeError(f"test hook {CRASH_ENV}: raise on {name}")
+        if name in names and (attempt == 0 or mode == "always"):
             os._exit(70)
     outcomes = []
     if options.optimum is None:
