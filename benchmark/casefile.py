@@ -31,7 +31,7 @@ TOML syntax (line and column); unknown keys (with the nearest valid key suggeste
 keys; types and shapes (integers are accepted where floats are expected, booleans are not
 numbers); NaN and infinity; quaternions zero or with norm not within 1e-3 of 1 (those within are
 normalised); inertia not symmetric, not positive definite, or with principal moments violating
-the triangle inequality; non-positive duration or sample period; duration not a whole multiple
+the triangle inequality (unless ``body.allow_unphysical_inertia = true``); non-positive duration or sample period; duration not a whole multiple
 of the sample period; both or neither of ``qT_next`` and ``wT``; names that are not
 ``[A-Za-z0-9_-]+``; and boundary data for which no torque-free motion reaches ``qT_next``.
 """
