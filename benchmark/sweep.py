@@ -90,27 +90,53 @@ _FAILED = ("error", "worker-died")
 # ------------------------------------------------------------------------------------------
 # Work done in the worker processes
 # ------------------------------------------------------------------------------------------
-def simulate_laws(cases, law, options):
-    """Simulate ``law`` on every case: the one switch between batch and per-case simulation.
-
-    Returns a list with a :class:`~solvers.simulate.SimulationResult` or an exception per case
-    (an exception inside one case must not cost the others their results).
-    """
+def _batch_simulator():
+    """``solvers.batch.simulate_batch`` if installed, else ``None``."""
     try:
         from solvers.batch import simulate_batch
     except ImportError:
-        simulate_batch = None
-    if simulate_batch is not None and len(cases) > 1:
-        try:
-            return list(simulate_batch(list(cases), law, options))
-        except Exception:  # isolate the failing case: fall back to one at a time
-            pass
-    from solvers.simulate import simulate
+        return None
+    return simulate_batch
 
+
+def simulator_id() -> dict:
+    """Which simulator :func:`simulate_laws` uses, with its settings (part of the options hash:
+    the batch and the reference simulators agree to ~1e-9, not bit for bit)."""
+    if _batch_simulator() is None:
+        return {"simulator": "solvers.simulate.simulate"}
+    from solvers import batch
+
+    return {"simulator": "solvers.batch.simulate_batch",
+            "steps_per_interval": getattr(batch, "DEFAULT_STEPS_PER_INTERVAL", None),
+            "terminal_resolution": getattr(batch, "DEFAULT_TERMINAL_RESOLUTION", None)}
+
+
+def simulate_laws(cases, law, options):
+    """Simulate ``law`` on every case: the one switch between batch and per-case simulation.
+
+    Uses ``solvers.batch.simulate_batch`` (all cases at once) when it is installed, else
+    :func:`solvers.simulate.simulate` per case; never a mix, so a case's numbers do not depend
+    on how the sweep was chunked. Returns a list with a
+    :class:`~solvers.simulate.SimulationResult` or the exception raised, per case (an
+    exception in one case must not cost the others their results).
+    """
+    cases = list(cases)
+    batch = _batch_simulator()
+    if batch is not None:
+        try:
+            return list(batch(cases, law, options))
+        except Exception as exc:  # noqa: BLE001 - isolate the failing case: one at a time
+            if len(cases) == 1:
+                return [exc]
+        run_one = (lambda case: batch([case], law, options)[0])
+    else:
+        from solvers.simulate import simulate
+
+        run_one = (lambda case: simulate(case, law, options))
     out = []
     for case in cases:
         try:
-            out.append(simulate(case, law, options))
+            out.append(run_one(case))
         except Exception as exc:  # noqa: BLE001 - reported as the case's row
             out.append(exc)
     return out
@@ -168,7 +194,8 @@ def evaluate_task(items, options, attempt=0, crash=None):
                              "laws": laws, "optimum": None, "seconds": per_case,
                              "law_errors": {law: _error_text(sims[law][j])
                                             for law in options.laws
-                                            if isinstance(sims[law][j], BaseException)}})
+                                            if isinstance(sims[law][j], BaseException)},
+                             "simulator": simulator_id()["simulator"]})
         return json_safe(outcomes)
     from .run import run_case
 
@@ -374,7 +401,9 @@ def options_hash(options) -> str:
     """SHA-256 of what determines a case's results besides the case: run options, version."""
     from solvers import __version__
 
-    spec = {"run": {k: v for k, v in options.as_dict().items()}, "version": __version__}
+    spec = {"run": options.as_dict(), "version": __version__}
+    if options.optimum is None:  # with the optimum on, run_case simulates with simulate()
+        spec["simulator"] = simulator_id()
     return hashlib.sha256(json.dumps(json_safe(spec), sort_keys=True).encode()).hexdigest()
 
 
@@ -609,6 +638,7 @@ def _run(spec, out, parts_dir, options, executor, progress, retry_failed):
              for i in range(0, len(todo), chunk)]
 
     state = {"last": 0.0}
+    options_sim = simulator_id() if options.optimum is None else {}
 
     def rebuild(final=False):
         now = time.monotonic()
@@ -630,6 +660,11 @@ def _run(spec, out, parts_dir, options, executor, progress, retry_failed):
         else:
             part.update({k: outcome.get(k) for k in ("status", "message", "laws", "optimum",
                                                       "seconds", "law_errors")})
+            used, expected = outcome.get("simulator"), options_sim.get("simulator")
+            if used is not None and used != expected:  # e.g. a Dask worker without batch.py
+                part.update(status="error", laws={},
+                            message=f"worker simulated with {used}, the sweep expects "
+                                    f"{expected}: install the same slewbench on every worker")
         write_json(parts_dir / _part_name(sc.case.sha256, opt_hash), part)
         parts[index] = json.loads(json.dumps(json_safe(part)))
 
@@ -698,6 +733,8 @@ def _write_outputs(spec, out, parts, options, opt_hash, prov, executor):
                   "spec_path": spec.path, "spec_sha256": spec.sha256, "spec": spec.source,
                   "parameters": parameters},
         "options": options.as_dict(), "options_sha256": opt_hash,
+        "simulator": simulator_id() if options.optimum is None else
+        {"simulator": "solvers.simulate.simulate"},
         "executor": executor.describe(),
         "complete": counts["done"] == counts["total"], **counts,
         "failures": [{"case": p["case"]["name"], "case_sha256": p["case"]["sha256"],

@@ -305,3 +305,18 @@ def test_example_specs_load():
     for path in sorted((ROOT / "cases" / "sweeps").glob("*.toml")):
         spec = load_spec(path)
         assert spec.cases and spec.name == path.stem
+
+
+def test_reference_simulator_fallback_matches_simulate(tmp_path, monkeypatch):
+    """Without solvers.batch the sweep's numbers are exactly simulate()'s."""
+    import benchmark.sweep as sweep
+    from solvers.simulate import simulate
+
+    monkeypatch.setattr(sweep, "_batch_simulator", lambda: None)
+    spec = spec_from_dict({"laws": ["lagrange"], "options": {"optimum": False},
+                           "random": {"n": 1, "seed": 5, "duration": 4.0,
+                                      "sample_period": 1.0}})
+    summary = run_sweep(spec, tmp_path, executor=LocalExecutor(1), progress=False)
+    assert summary["simulator"] == {"simulator": "solvers.simulate.simulate"}
+    (row,) = read_results_csv(tmp_path / "results.csv")
+    assert float(row["J_M"]) == simulate(spec.cases[0].case, "lagrange").J_M
