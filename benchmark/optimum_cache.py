@@ -86,7 +86,9 @@ def cached_optimum(case, options, cache_dir=None, warm_starts=None, terminal=Non
     if hit is not None:
         return hit
     result = solve_optimum(case, options, warm_starts=warm_starts, terminal=terminal)
-    if result.status in ("certified", "unconverged"):  # failures are cheap to redo and useless
+    # only certified optima are kept: "unconverged" may come from a wall-time limit on a busy
+    # machine, and a later run should get the chance to certify it
+    if result.status == "certified":
         payload = json_safe({
             "result": result.to_dict(),
             "trajectory": {k: np.asarray(v) for k, v in (result.trajectory or {}).items()},

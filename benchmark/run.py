@@ -173,17 +173,26 @@ def write_run(outcomes, out_dir, options: RunOptions) -> Path:
                "cases": [o["entry"] for o in outcomes]}
     for outcome in outcomes:
         case = outcome["case"]
+        written = set()
         comments = [f"slewbench {prov['version']} git {prov['git_commit']}",
                     f"case {case.name} sha256 {case.sha256}"]
         for name, sim in outcome["laws"].items():
             if sim.status != "ok":
                 continue
             header, rows = case_csv_rows(case, sim.history)
-            write_csv(out_dir / case.name / f"{name}.csv", header, rows,
-                      comments + [f"law {name} options {sim.options}"])
+            written.add(write_csv(out_dir / case.name / f"{name}.csv", header, rows,
+                                  comments + [f"law {name} options {sim.options}"]))
         optimum = outcome["optimum"]
         if optimum is not None and optimum.trajectory:
             header, rows = case_csv_rows(case, optimum.trajectory, desired=False)
-            write_csv(out_dir / case.name / "optimum.csv", header, rows,
-                      comments + [f"optimum status {optimum.status} options {optimum.options}"])
+            written.add(write_csv(
+                out_dir / case.name / "optimum.csv", header, rows,
+                comments + [f"optimum status {optimum.status} options {optimum.options}"]))
+        # a history left by an earlier run into the same directory (a law that now diverged or
+        # was not run) would carry stale provenance: remove it
+        case_dir = out_dir / case.name
+        if case_dir.is_dir():
+            for stale in case_dir.glob("*.csv"):
+                if stale not in written:
+                    stale.unlink()
     return write_json(out_dir / "summary.json", summary)

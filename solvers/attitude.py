@@ -166,7 +166,8 @@ def rotvec_from_quat(q):
     v = q[..., :3] * sign
     w = q[..., 3:] * sign
     s = np.linalg.norm(v, axis=-1, keepdims=True)
-    small = s < 1e-4
+    # series when the half-angle tangent s/w is small (scale-free, so unnormalised input works)
+    small = s < 1e-4 * w
     ss = np.where(small, 1.0, s)
     ws = np.where(small, w, 1.0)
     # 2 atan2(s, w)/s; near s = 0 (then w ~ 1) use its series 2/w (1 - s^2/(3 w^2) + s^4/(5 w^4))

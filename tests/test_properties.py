@@ -115,10 +115,8 @@ def test_quat_rotvec_round_trip_sign_and_scale(q, scale):
                                    atol=8 * EPS * max(1.0, np.linalg.norm(rotvec_from_quat(q))))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "rotvec_from_quat documents unit input; it picks its small-angle series on |v| instead of "
-    "|v|/|q|, so a scaled-down quaternion of a 0.05 rad rotation loses ~1e-12 rad"))
 def test_rotvec_from_unnormalised_quat_small_scale():
+    """rotvec_from_quat picks its small-angle series on |v|/w, so scale does not matter."""
     q = quat_from_rotvec(0.054 * AXIS)
     phi = rotvec_from_quat(1e-3 * q)
     assert np.linalg.norm(phi - 0.054 * AXIS) <= 8 * EPS

@@ -112,3 +112,13 @@ def test_user_case_file_path(tmp_path):
     assert main(["run", str(path), "--no-optimum", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["cases"][0]["name"] == "my-case"
+
+
+def test_rerun_into_same_directory_removes_stale_histories(tmp_path):
+    out = tmp_path / "r"
+    assert main(["run", "spherical-rest", "--no-optimum", "--out", str(out)]) == 0
+    assert (out / "spherical-rest" / "osculating.csv").exists()
+    assert main(["run", "spherical-rest", "--no-optimum", "--laws", "lagrange",
+                 "--out", str(out)]) == 0
+    assert (out / "spherical-rest" / "lagrange.csv").exists()
+    assert not (out / "spherical-rest" / "osculating.csv").exists()
