@@ -437,11 +437,10 @@ def _rows(part, parameters, laws):
                "optimum_status": optimum.get("status") if optimum else "off",
                "J_star": optimum.get("J") if optimum else None,
                "attempts": part.get("attempts", 1), "seconds": part.get("seconds")}
-        if part["status"] in _FAILED:
-            row.update(status=part["status"], message=part.get("message", ""))
-        elif m is None:
-            row.update(status="error",
-                       message=(part.get("law_errors") or {}).get(law, "no result"))
+        if m is None:  # the whole case failed, or this law raised
+            law_error = (part.get("law_errors") or {}).get(law)
+            row.update(status="error" if law_error else part["status"],
+                       message=law_error or part.get("message") or "no result")
         else:
             row.update({k: m.get(k) for k in ("J_M", "err_T_deg", "err_T_next_deg",
                                               "rate_err_T_deg_s", "Jr", "peak_torque")})
@@ -678,9 +677,10 @@ def _run(spec, out, parts_dir, options, executor, progress, retry_failed):
     if in_main:
         signal.signal(signal.SIGTERM, _on_sigterm)
     failed = sum(p["status"] in _FAILED for p in parts.values())
+    results = executor.run(tasks, options, crash)
     try:
         rebuild(final=True)
-        for task, outcomes, message in executor.run(tasks, options, crash):
+        for task, outcomes, message in results:
             attempts = task.attempt + 1
             if outcomes is None:
                 for index, _ in task.items:
@@ -695,6 +695,8 @@ def _run(spec, out, parts_dir, options, executor, progress, retry_failed):
                 bar.set_postfix(failed=failed, refresh=False)
             rebuild()
     finally:
+        results.close()  # stops the workers now, even when unwinding an interrupt
+        executor.close()
         bar.close()
         if in_main:
             signal.signal(signal.SIGTERM, previous)
