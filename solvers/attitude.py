@@ -195,8 +195,11 @@ def nearest_branch(phi, reference):
     reference = np.asarray(reference, dtype=float)
     angle = np.linalg.norm(phi, axis=-1, keepdims=True)
     ref_norm = np.linalg.norm(reference, axis=-1, keepdims=True)
-    degenerate = angle < 1e-300
-    # identity attitude: the candidates are 2 pi n along any axis; use the reference's axis
+    # At (a whole number of turns from) the identity the principal vector's axis is round-off
+    # (|phi| ~ 1e-16), so every axis is as good: the candidates 2 pi n u nearest the reference
+    # are those along the reference's own axis. The attitude then differs from the input by at
+    # most |phi| < 1e-12 rad.
+    degenerate = angle < 1e-12
     axis = np.where(
         degenerate,
         reference / np.where(ref_norm > 0, ref_norm, 1.0),

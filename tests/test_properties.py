@@ -153,16 +153,22 @@ def test_nearest_branch_is_continuous_past_pi(q_ref, start, velocity, total):
 
     true_steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
     steps = np.linalg.norm(np.diff(chosen, axis=0), axis=1)
-    # continuous: no step jumps by a branch spacing (2 pi n along the axis)
-    assert np.all(steps <= true_steps + 1e-6)
+    # continuous: no step jumps by a branch spacing (2 pi n along the axis) anywhere
+    assert np.all(steps <= true_steps + 0.5)
     # every chosen vector is the measured attitude (the branch never changes the attitude)
     recon = quat_multiply(q_ref, quat_from_rotvec(chosen))
     assert np.max(eigen_angle(recon, q_path)) <= 1e-9
-    # and the sequence is the smooth path itself. The branch near the identity is ill-conditioned
-    # (its axis is v/|v| of a tiny quaternion vector part), so scale by 1/sin(|phi|/2).
-    cond = 1.0 / np.maximum(np.abs(np.sin(np.linalg.norm(path, axis=1) / 2.0)), 1e-6)
+    # and the sequence is the smooth path itself, except where the path meets the identity
+    # (|phi| a whole number of turns to 1e-6): there the attitude carries no axis at all and the
+    # branch is taken along the previous vector's axis, which is the nearest, not the "true" one.
+    # Elsewhere the branch is ill-conditioned like 1/sin(|phi|/2).
+    half = np.abs(np.sin(np.linalg.norm(path, axis=1) / 2.0))
+    regular = half > 1e-6
+    cond = 1.0 / np.maximum(half, 1e-6)
     err = np.linalg.norm(chosen - path, axis=1)
-    assert np.all(err <= 64 * EPS * (1.0 + np.linalg.norm(path, axis=1)) * cond + 1e-12)
+    assert np.all((err <= 64 * EPS * (1.0 + np.linalg.norm(path, axis=1)) * cond + 1e-12)[regular])
+    clean = regular[1:] & regular[:-1]
+    assert np.all((steps <= true_steps + 1e-6)[clean])
 
 
 def test_principal_branch_alone_flips_past_pi():
