@@ -79,6 +79,8 @@ _BUILTIN_DIR = _REPO / "cases"
 
 # Key -> required?  Order is the order of the schema (and of dump_case).
 _TOP_KEYS = {"name": True, "description": False, "source": False, "body": True, "slew": True}
+# largest momentum bias per unit of the smallest principal moment (rad/s) accepted
+_MAX_BIAS_RATE = 1.0
 _BODY_KEYS = {"inertia": True, "momentum_bias": False, "allow_unphysical_inertia": False}
 _SLEW_KEYS = {
     "duration": True,
@@ -305,6 +307,15 @@ class _Reader:
         if "momentum_bias" in body:
             bias = self.vector(body["momentum_bias"], "body.momentum_bias", 3,
                                "a momentum bias [hx, hy, hz] (N m s)")
+            moments = np.linalg.eigvalsh(np.diag(inertia) if inertia.ndim == 1 else inertia)
+            nutation = float(np.linalg.norm(bias) / np.min(moments))
+            if nutation > _MAX_BIAS_RATE:
+                # the torque-free coasts that define q(-dt) and qT_next would need millions of
+                # steps; no spacecraft has a wheel bias this large for its inertia
+                raise self.error("body.momentum_bias",
+                                 f"|h|/I_min = {nutation:.3g} rad/s exceeds {_MAX_BIAS_RATE:g} "
+                                 "rad/s: the bias would spin the body faster than any slew "
+                                 "(check the units: N m s)")
 
         slew = self.table(data["slew"], "slew", _SLEW_KEYS)
         duration = self.positive(slew["duration"], "slew.duration")

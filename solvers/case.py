@@ -36,6 +36,16 @@ def _frozen_array(values, shape) -> np.ndarray:
     return arr
 
 
+def _rounded(value):
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    if isinstance(value, float):
+        return float(f"{value:.12g}") + 0.0  # + 0.0 turns -0.0 into 0.0
+    return value
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class Case:
     """A fixed-time slew of a rigid body (see the module docstring for fields and units).
@@ -187,8 +197,13 @@ class Case:
 
     @cached_property
     def sha256(self) -> str:
-        """SHA-256 of the canonical JSON of :meth:`defining_data` (floats by ``repr``)."""
-        text = json.dumps(self.defining_data(), sort_keys=True, separators=(",", ":"))
+        """SHA-256 of the canonical JSON of :meth:`defining_data`, floats to 12 significant digits.
+
+        The rounding makes the hash blind to last-ulp differences (re-normalising a unit
+        quaternion, converting deg/s to rad/s and back) that do not change the case, so a case
+        built in code, written to a file and read back keeps its hash.
+        """
+        text = json.dumps(_rounded(self.defining_data()), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
     def __repr__(self) -> str:

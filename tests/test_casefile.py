@@ -605,3 +605,19 @@ def test_cli_reports_unknown_case_name_with_status_2(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert "error: unknown case 'no-such-case-xyz'" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_momentum_bias_far_too_large_for_the_inertia(tmp_path):
+    """A 1e3 N m s bias on a 2 kg m^2 body (|h|/I = 500 rad/s) would stall the torque-free
+    coasts; it is rejected with the field named."""
+    from benchmark.casefile import load_case
+    from benchmark.errors import InputError
+
+    text = (REPO / "cases" / "spherical-rest.toml").read_text().replace(
+        "inertia = [1000.0, 1000.0, 1000.0]",
+        "inertia = [2.0, 2.0, 2.0]\nmomentum_bias = [1000.0, 0.0, 0.0]")
+    path = tmp_path / "bias.toml"
+    path.write_text(text)
+    with pytest.raises(InputError) as info:
+        load_case(path)
+    assert info.value.field == "body.momentum_bias" and "rad/s" in info.value.message
