@@ -71,14 +71,19 @@ def _coast(case, q, w, n=41):
 
 
 def _error_with_coast(outcome):
-    """``{name: (t, err_deg)}`` eigen-angle to qT over [0, T + dt]."""
+    """``{name: (t, err_deg)}`` eigen-angle to the target over [0, T + dt].
+
+    Up to T the target is qT; after T it is the target's own torque-free coast from (qT, wT),
+    which reaches qT_next at T + dt (NOTES section 4), so the value at T + dt is the error the
+    paper quotes for Fig 5."""
     case = outcome["case"]
+    t_target, q_target = _coast(case, case.qT, case.wT)
     out = {}
     for name, (t, q, w, _) in _trajectories(outcome).items():
         tc, qc = _coast(case, q[-1], w[-1])
-        tt = np.concatenate([t, tc[1:]])
-        qq = np.concatenate([q, qc[1:]])
-        out[name] = (tt, np.degrees(eigen_angle(qq, case.qT)))
+        err_slew = eigen_angle(q, case.qT)
+        err_coast = eigen_angle(qc[1:], q_target[1:])
+        out[name] = (np.concatenate([t, tc[1:]]), np.degrees(np.concatenate([err_slew, err_coast])))
     return out
 
 
@@ -120,10 +125,10 @@ def _error_figure(outcomes, names, near_end, title):
             ax.axvline(T, color="0.5", lw=0.6)
             ax.axvline(T + dt, color="0.5", lw=0.6, ls=":")
             ax.set_xlim(T - 5 * dt, T + dt)
-            ax.set_ylabel("error eigen-angle to $q_T$ [deg] (log)")
+            ax.set_ylabel("error eigen-angle to target [deg] (log)")
         else:
             ax.set_xlim(0, T + dt)
-            ax.set_ylabel("error eigen-angle to $q_T$ [deg]")
+            ax.set_ylabel("error eigen-angle to target [deg]")
         ax.set_xlabel("time since slew start [s]")
         ax.set_title(cname, fontsize=10)
         ax.grid(alpha=0.3)
@@ -189,8 +194,10 @@ def _desired_error(outcomes, cname, key, small, title, unit):
     for i, axis in enumerate("xyz"):
         ax.plot(t, err[:, i], lw=0.8, label=f"{axis} (body)")
     if small:
-        finite = np.abs(err[np.isfinite(err)])
-        lim = 3 * np.percentile(finite, 90) if finite.size else 1.0
+        # zoom past the start-up transient (the first 3 sample periods)
+        late = err[t >= 3 * outcome["case"].sample_period]
+        finite = np.abs(late[np.isfinite(late)])
+        lim = 1.15 * float(np.max(finite)) if finite.size and np.max(finite) > 0 else 1.0
         ax.set_ylim(-lim, lim)
     ax.set_xlim(0, outcome["case"].duration)
     ax.set_xlabel("time since slew start [s]")
@@ -241,6 +248,8 @@ def fig13(outcomes):
         ax.set_ylabel("Y inertial [-]")
         ax.set_zlabel("Z inertial [-]")
         ax.set_box_aspect((1, 1, 1))
+        for setter in (ax.set_xticks, ax.set_yticks, ax.set_zticks):
+            setter([-1.0, -0.5, 0.0, 0.5, 1.0])
         ax.view_init(*view)
     axes[0, 0].legend(fontsize=7, loc="upper left")
     fig.suptitle(f"Fig 13: body Z axis on the unit sphere ({_AGILE}; o start, s end)",

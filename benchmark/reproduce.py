@@ -117,10 +117,18 @@ def measure_claims(outcomes, audits, dt_study=None):
             t, y = err
             sl = t <= case.duration
             lin = _linearity(t[sl], y[sl])
+            ts, ys = t[sl], y[sl]
+            rising = np.flatnonzero(np.diff(ys) > 1e-9)
+            if rising.size:
+                j = int(rising[-1]) + 1
+                mono = (f"rises by {ys[:j + 1].max() - ys[0]:.3f} deg over the first "
+                        f"{ts[j]:.1f} s (w0 points away from the target), then decreases "
+                        f"monotonically" if np.all(np.diff(ys[j:]) <= 1e-9) else "not monotone")
+            else:
+                mono = "decreases monotonically"
             add("Case 1: error angle decreases steadily and almost linearly", "Fig 4",
-                f"monotone: {bool(np.all(np.diff(y[sl]) <= 1e-9))}; largest deviation from "
-                f"the straight line = {lin:.1%} of the initial error",
-                "holds" if lin < 0.1 else "roughly (visible curvature)")
+                f"{mono}; largest deviation from the straight line = {lin:.1%} of the initial "
+                "error", "holds" if lin < 0.1 else "roughly (visible S-shaped curvature)")
         sim = o["laws"].get("lagrange")
         if sim is not None and sim.status == "ok":
             h = sim.history
@@ -156,6 +164,24 @@ def measure_claims(outcomes, audits, dt_study=None):
                 f"{m2.get('J_M', float('nan')):.4g}, case 3 {m3.get('J_M', float('nan')):.4g}",
                 "holds" if diff < 10 else "fails",
                 "qualitative; 'limited' read as < 10 deg difference of the error curves")
+    if "paper-3" in outcomes:
+        sim = outcomes["paper-3"]["laws"].get("lagrange")
+        case = outcomes["paper-3"]["case"]
+        if sim is not None and sim.status == "ok":
+            h = sim.history
+            I, hb = case.inertia, case.momentum_bias
+            eps, epsd, w = h["w_des"] - h["w"], h["w_dot_des"] - h["w_dot"], h["w"]
+            ok = np.all(np.isfinite(eps), axis=1)
+            eps, epsd, w = eps[ok], epsd[ok], w[ok]
+            lhs = epsd @ I.T + np.cross(eps, w @ I.T) + np.cross(w, eps @ I.T) + np.cross(eps, hb)
+            quad = np.cross(eps, eps @ I.T)
+            scale = float(np.max(np.linalg.norm(epsd @ I.T, axis=1)))
+            r63 = float(np.max(np.linalg.norm(lhs, axis=1))) / scale
+            rex = float(np.max(np.linalg.norm(lhs + quad, axis=1))) / scale
+            add("paper-3: rate-error dynamics I e' + e x I w + w x I e + e x h = 0", "Eq 63",
+                f"max residual / max |I e'| = {r63:.2e} as printed; {rex:.1e} with the "
+                "omitted quadratic term e x I e", "holds to first order in e only",
+                "Eq 63 is the linearisation; the exact error dynamics add e x I e")
     for n in ("paper-3", "paper-2"):
         if n not in outcomes:
             continue
@@ -169,7 +195,8 @@ def measure_claims(outcomes, audits, dt_study=None):
             add(f"{n}: rate error small with two spikes, initial phase and about 120 s",
                 "Figs 9-10", f"largest |w^ - w| before 20 s: {np.degrees(pw['early'][1]):.2e} "
                 f"deg/s at {pw['early'][0]:.1f} s; after: {np.degrees(pw['late'][1]):.2e} deg/s "
-                f"at {pw['late'][0]:.1f} s",
+                f"at {pw['late'][0]:.1f} s ({pw['late'][0] + 10:.0f} s on the paper's clock, "
+                "which starts the slew at 10 s)",
                 "holds" if abs(pw["late"][0] - 120) <= 15 else
                 f"spike at {pw['late'][0]:.0f} s, not ~120 s")
             wmax = np.degrees(np.nanmax(np.linalg.norm(h["w_des"] - h["w"], axis=1)))
@@ -177,7 +204,8 @@ def measure_claims(outcomes, audits, dt_study=None):
             add(f"{n}: acceleration errors similar behaviour, smaller scale", "Figs 11-12",
                 f"max |w^' - w'| = {amax:.2e} deg/s^2 (late peak at {pa.get('late', (0, 0))[0]:.1f}"
                 f" s) vs max |w^ - w| = {wmax:.2e} deg/s",
-                "holds (numerically smaller)" if amax < wmax else "fails",
+                ("identically zero: spherical body, so Figs 11-12 must be of case 3"
+                 if amax < 1e-9 else "holds (numerically smaller)") if amax < wmax else "fails",
                 "different units: the comparison is of the plotted numbers, as in the paper")
     gaps = {n: e[n]["laws"].get("lagrange", {}).get("gap") for n in e}
     gm = {n: e[n]["laws"].get("lagrange", {}).get("gap_matched") for n in e}
@@ -223,6 +251,8 @@ ERRATA = [
     ("Eq 49-51", "with four point constraints on [0, T] the least-curvature problem is "
                  "degenerate (infimum 0); on [-dt, T + dt] its minimiser is the natural spline, "
                  "not the single cubic (J_min/J_cubic ~ 0.99)"),
+    ("Eq 63", "linearised: the exact rate-error dynamics under Eq 59 are I e' + e x I w + "
+              "w x I e + e x I e + e x h = 0 (the quadratic term e x I e is omitted)"),
     ("Eq 62", "T placed inside diag[...] unlike Eqs 60-61 (harmless: the same scaling)"),
     ("Fig 3 text", "'less sensitive as the maneuver progresses' does not hold for S_r(k|N), "
                    "minimum 10/21 at lambda = 2/5, back to 1 at lambda = 1"),
