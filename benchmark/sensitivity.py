@@ -103,6 +103,11 @@ def vary_case(case, param, value):
         qT = quat_multiply(case.q0, quat_from_rotvec(np.radians(value) * axis))
         return case.with_changes(qT=qT)
     if param == "bias":
+        if value < 0:
+            raise bad("the bias magnitude must be >= 0")
+        i_min = float(np.min(np.linalg.eigvalsh(case.inertia)))
+        if value / i_min > 1.0:  # same limit as the case-file loader (benchmark.casefile)
+            raise bad(f"|h|/I_min = {value / i_min:.3g} rad/s exceeds 1 rad/s (units: N m s)")
         return case.with_changes(momentum_bias=value * np.ones(3) / np.sqrt(3.0))
     if param == "noise_arcsec":
         if value < 0:

@@ -103,6 +103,8 @@ def test_sensitivity_cli_rejects_bad_values(tmp_path, capsys):
                  str(tmp_path), "--no-optimum"]) == 2
     assert main(["sensitivity", "paper-1", "--param", "asymmetry", "--values", "1.2", "--out",
                  str(tmp_path), "--no-optimum"]) == 2
+    assert main(["sensitivity", "paper-1", "--param", "bias", "--values", "5000", "--out",
+                 str(tmp_path), "--no-optimum"]) == 2
     assert not list(tmp_path.iterdir())  # nothing written for bad input
 
 
