@@ -695,7 +695,8 @@ def _run(spec, out, parts_dir, options, executor, progress, retry_failed):
                 bar.set_postfix(failed=failed, refresh=False)
             rebuild()
     finally:
-        results.close()  # stops the workers now, even when unwinding an interrupt
+        if hasattr(results, "close"):  # stop the workers now, even when unwinding an interrupt
+            results.close()
         executor.close()
         bar.close()
         if in_main:
