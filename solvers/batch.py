@@ -21,11 +21,15 @@ DOP853:
   ``T + dt`` (and the backward coast to ``q(-dt)`` of the lagrange law) use the same RK4 on the
   torque-free body with ``steps_per_interval`` steps per sample period.
 
-Accuracy: with the defaults (10 steps per sample period, and for the osculating feedback at
-least 160 steps per second of remaining time near T, where Eq 1 stiffens) J_M agrees with the
-reference at rtol 1e-11 to ~1e-11 relative on random and paper cases (tests/test_batch.py checks
-1e-8). Cases may differ in inertia (full matrices), momentum bias and boundary conditions;
-cases with different (duration, sample period) are grouped internally.
+Accuracy: with the defaults (10 steps per sample period; at most ``MAX_STEP_ANGLE`` = 0.01 rad
+of rotation per step; for the osculating law at least 160 steps per second of remaining time
+in the feedback segments near T, where Eq 1 stiffens as 1/(T - t), and in its frozen open-loop
+end) J_M agrees with the reference (rtol 1e-12) to ~1e-13 relative for the lagrange law and
+~3e-10 for the osculating law on random and paper cases; tests/test_batch.py checks 1e-8. The
+step count of a segment is common to the batch (the fastest body sets it), so a case's result
+depends on its neighbours at round-off level only. Cases may differ in inertia (full
+matrices), momentum bias and boundary conditions; cases with different (duration, sample
+period) are grouped internally.
 
 Measurement noise: the reference seeds one generator per run with ``options.seed``, so every
 case sees the same noise sequence; here that sequence is drawn once per group, in the same
@@ -64,6 +68,8 @@ __all__ = ["simulate_batch", "DEFAULT_STEPS_PER_INTERVAL"]
 
 #: RK4 steps per sample period (rounded up to a multiple of ``samples_per_interval``).
 DEFAULT_STEPS_PER_INTERVAL = 10
+#: At most this rotation (rad) per RK4 step: more steps in a segment when a body spins fast.
+MAX_STEP_ANGLE = 0.01
 #: Osculating feedback: at least this many RK4 steps per second of remaining time ``T - t``.
 DEFAULT_TERMINAL_RESOLUTION = 160.0
 
@@ -201,6 +207,11 @@ def _rk4_segment(b, q, w, t0, length, n_grid, m, torque_at, record):
     return q, w, dJ, dJr, M_grid, rec
 
 
+def _coast_steps(w, duration, minimum):
+    w_max = float(np.max(np.linalg.norm(w, axis=-1), initial=0.0))
+    return max(minimum, math.ceil(w_max * abs(duration) / MAX_STEP_ANGLE))
+
+
 def _sq(v):
     return np.einsum("...i,...i->...", v, v)
 
@@ -261,7 +272,8 @@ def _run_group(cases, law_name, options, steps_per_interval, terminal_resolution
 
     is_lagrange = law_name == "lagrange"
     if is_lagrange:
-        q_prev, _ = coast_batched(b.q0, b.w0, b.I, b.Iinv, b.h, -dt, coast_steps)
+        q_prev, _ = coast_batched(b.q0, b.w0, b.I, b.Iinv, b.h, -dt,
+                                  _coast_steps(b.w0, dt, coast_steps))
         q_prev = _measure(q_prev, next_noise())
         reference = None
     else:
@@ -273,8 +285,17 @@ def _run_group(cases, law_name, options, steps_per_interval, terminal_resolution
     for t_k, t_end in zip(updates, ends):
         length = t_end - t_k
         n_grid = max(2, int(np.ceil(spi * length / dt)) + 1) - 1
+        # fast bodies: keep the rotation per step below MAX_STEP_ANGLE (rad)
+        w_max = float(np.max(np.linalg.norm(w[alive], axis=-1), initial=0.0))
+        m_seg = max(m, math.ceil(w_max * length / (n_grid * MAX_STEP_ANGLE)))
+        if not is_lagrange and t_k < T - margin - 1e-12:
+            # Eq 1's gains grow like 1/(T - t)^2: keep h below (T - t_end)/terminal_resolution
+            m_seg = max(m_seg, math.ceil(terminal_resolution * length / (n_grid * (T - t_end))))
+        elif not is_lagrange:
+            # frozen cubic: |w_dot| (Jr) of a linear acceleration can pass near zero, a kink
+            m_seg = max(m_seg, math.ceil(terminal_resolution * length / n_grid))
         q_meas = _measure(q, next_noise())
-        s = np.linspace(0.0, length, 2 * n_grid * m + 1)  # half-step times (time-only laws)
+        s = np.linspace(0.0, length, 2 * n_grid * m_seg + 1)  # half-step times of the segment
         if is_lagrange:
             new = _lagrange.lagrange_plan(q_meas, q_prev, b.qT, b.qT_next, dt, reference)
             angle = np.linalg.norm(new[1], axis=-1)
@@ -320,10 +341,6 @@ def _run_group(cases, law_name, options, steps_per_interval, terminal_resolution
                     # the body follows the commanded acceleration exactly (to round-off)
                     return torque_batched(b.I, b.h, w, wd), wd
 
-        m_seg = m
-        if not is_lagrange and frozen is None:
-            # Eq 1's gains grow like 1/(T - t)^2: keep h below (T - t_end)/terminal_resolution
-            m_seg = max(m, math.ceil(terminal_resolution * length / (n_grid * (T - t_end))))
         q, w, dJ, dJr, M_grid, rec = _rk4_segment(b, q, w, t_k, length, n_grid, m_seg,
                                                  torque_at, histories)
         finite = np.all(np.isfinite(q), axis=-1) & np.all(np.isfinite(w), axis=-1)
@@ -335,7 +352,7 @@ def _run_group(cases, law_name, options, steps_per_interval, terminal_resolution
         Jr += dJr
         grid_torques.append(M_grid)
         if histories:
-            idx = 2 * m * np.arange(n_grid)
+            idx = 2 * m_seg * np.arange(n_grid)
             hist["t"].append(t_k + s[idx])
             hist["q"].append(rec["q"])
             hist["w"].append(rec["w"])
@@ -355,7 +372,7 @@ def _run_group(cases, law_name, options, steps_per_interval, terminal_resolution
         wddes_T = wddes_s[:, -1] if frozen is not None else None
     grid_torques.append(M_T[:, None])
     peak = np.max(np.linalg.norm(np.concatenate(grid_torques, axis=1), axis=-1), axis=1)
-    q_next, _ = coast_batched(q, w, b.I, b.Iinv, b.h, dt, coast_steps)
+    q_next, _ = coast_batched(q, w, b.I, b.Iinv, b.h, dt, _coast_steps(w, dt, coast_steps))
     err_T = np.degrees(eigen_angle(q, b.qT))
     err_next = np.degrees(eigen_angle(q_next, b.qT_next))
     rate_err = np.degrees(np.linalg.norm(w - b.wT, axis=-1))
