@@ -42,7 +42,8 @@ With Dask, a worker death is retried by the scheduler up to its ``allowed-failur
 
 Test hook: ``SLEWBENCH_SWEEP_CRASH="<case name>"`` makes the worker process running that case
 ``os._exit(70)`` on its first attempt; ``"<case name>:always"`` on every attempt;
-``"<case name>:raise"`` raises ``RuntimeError`` in the worker; several entries separated by
+``"<case name>:raise"`` raises ``RuntimeError`` in the worker; ``"<case name or *>:sleep=S"``
+delays each task by S seconds (to interrupt a sweep reliably); several entries separated by
 commas. The sweep
 process reads the variable and passes it with the task, so it works on any executor that runs
 tasks in separate processes.
@@ -174,6 +175,9 @@ def evaluate_task(items, options, attempt=0, crash=None):
     names = {case.name for _, case in items}
     for entry in (crash or "").split(","):
         name, _, mode = entry.strip().partition(":")
+        if mode.startswith("sleep=") and (name == "*" or name in names):
+            time.sleep(float(mode[6:]))
+            continue
         if name in names and mode == "raise":
             raise RuntimeError(f"test hook {CRASH_ENV}: raise on {name}")
         if name in names and (attempt == 0 or mode == "always"):

@@ -241,8 +241,8 @@ def _parts(out):
 
 
 def _start(spec, out):
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    env.pop(CRASH_ENV, None)
+    # each task takes >= 0.5 s, however fast the simulator, so the kills land mid-sweep
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", CRASH_ENV: "*:sleep=0.5"}
     return subprocess.Popen([sys.executable, "-m", "benchmark", "sweep", str(spec), "--out",
                              str(out), "--workers", "1", "--no-cache"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -263,7 +263,7 @@ def test_killed_sweep_resumes_to_the_uninterrupted_result(reference, small_spec,
         assert "Traceback" not in err
         _no_partial_files(tmp_path)
         assert parts <= _parts(tmp_path) < 4
-    proc = _start(small_spec, tmp_path)
+    proc = _start(small_spec, tmp_path)  # the rerun finishes it
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == 0, err
     assert read_results_csv(tmp_path / "results.csv") == reference[0]
