@@ -1,0 +1,432 @@
+"""Performance benchmark: ``slewbench bench`` / ``python -m benchmark.perf``.
+
+Baseline and candidate run in the same process, one after the other, on the same inputs, and
+a target counts only if both gave the same answer (the ``max rel diff`` of every line):
+
+``batched_simulator``
+    The per-case reference :func:`solvers.simulate.simulate` (DOP853, rtol 1e-10, atol 1e-12)
+    against :func:`solvers.batch.simulate_batch` on seeded random cases
+    (:func:`benchmark.random_cases.random_cases`, T = 180 s, dt = 1 s), both laws. The
+    reference is timed on the first ``ref_cases`` cases and scaled per case; the batch runs all
+    of them. Target: >= 100x per case, max relative J_M difference < 1e-8.
+``optimum_built_once``
+    :func:`solvers.optimum.solve_optimum` (LGR NLP built once per mesh with parameters; caches
+    cleared first so its build time is included) against
+    :func:`solvers.optimum_baseline.solve_optimum_baseline` (``casadi.Opti`` rebuilt per solve,
+    MX, constants) on paper case 3, default :class:`~solvers.optimum.OptimumOptions`. Target:
+    >= 5x, equal J* to 1e-9. Reports IPOPT iterations and the split of the wall time between
+    building, NLP function evaluations (CasADi's ``t_wall_nlp_*`` statistics) and the rest of
+    the solve (IPOPT's own work, mostly the MUMPS linear algebra, plus solver setup).
+``scaling_mesh``, ``scaling_cases``, ``scaling_workers``
+    IPOPT solve time against the LGR mesh size N (fitted exponent), batched-sweep wall time
+    against the number of cases (fitted exponent, 1 = linear) and against 1 and 2 worker
+    processes (speed-up and parallel efficiency).
+``memory``
+    Peak RSS (``resource.getrusage``) of a 1,000-case batched run of both laws in a fresh
+    subprocess; target < 1 GiB.
+
+Every figure is printed as one line and written with machine information and provenance to
+``results/perf.json`` (atomic write). ``--quick`` uses small sizes (a smoke test; ratios are
+not meaningful). Timing is wall-clock (``time.perf_counter``) on whatever else the machine is
+doing: the file records the CPU count and load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["run_benchmark", "add_parser", "main"]
+
+DEFAULT_OUT = "results/perf.json"
+
+FULL = dict(sim_cases=256, ref_cases=16, duration=180.0, mesh_sizes=(10, 20, 40, 80),
+            sweep_sizes=(64, 128, 256), worker_cases=256, memory_cases=1000,
+            optimum_case="paper-3", optimum_options={})
+QUICK = dict(sim_cases=16, ref_cases=2, duration=20.0, mesh_sizes=(5, 10), sweep_sizes=(8, 16),
+             worker_cases=16, memory_cases=50, optimum_case="paper-3",
+             optimum_options=dict(mesh_intervals=10, windings=(0,), max_refinements=1,
+                                  hs_intervals=40, mesh_tol=1e-3, second_tol=1e-3))
+
+
+def _machine() -> dict:
+    import casadi
+    import scipy
+
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "casadi": casadi.__version__,
+    }
+
+
+def _line(name, ratio, baseline, candidate, diff, note=""):
+    text = (f"{name}: ratio={ratio:.1f} (baseline {baseline:.3g}s, candidate {candidate:.3g}s, "
+            f"max rel diff {diff:.2e})")
+    return text + (f" [{note}]" if note else "")
+
+
+def _fit_exponent(x, y) -> float:
+    return float(np.polyfit(np.log(np.asarray(x, float)), np.log(np.asarray(y, float)), 1)[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# batched simulator
+# ---------------------------------------------------------------------------------------------
+def bench_simulator(cfg, emit):
+    from solvers.batch import simulate_batch
+    from solvers.simulate import SimulationOptions, simulate
+
+    from .random_cases import random_cases
+
+    n, n_ref = cfg["sim_cases"], cfg["ref_cases"]
+    cases = random_cases(n, seed=0, duration=cfg["duration"], sample_period=1.0)
+    ref_options = SimulationOptions(rtol=1e-10, atol=1e-12)
+    rows, totals = {}, {"baseline": 0.0, "candidate": 0.0, "diff": 0.0}
+    for law in ("lagrange", "osculating"):
+        t0 = time.perf_counter()
+        refs = [simulate(c, law, ref_options) for c in cases[:n_ref]]
+        ref_per_case = (time.perf_counter() - t0) / n_ref
+        t0 = time.perf_counter()
+        batched = simulate_batch(cases, law)
+        batch_per_case = (time.perf_counter() - t0) / n
+        ok = [(r, b) for r, b in zip(refs, batched) if r.status == "ok" and b.status == "ok"]
+        diff = max(abs(b.J_M - r.J_M) / abs(r.J_M) for r, b in ok)
+        status_match = all(r.status == b.status for r, b in zip(refs, batched))
+        rows[law] = dict(baseline_seconds_per_case=ref_per_case,
+                         candidate_seconds_per_case=batch_per_case,
+                         ratio=ref_per_case / batch_per_case, max_rel_diff_J_M=diff,
+                         max_abs_diff_err_T_deg=max(abs(b.err_T_deg - r.err_T_deg) for r, b in ok),
+                         status_match=status_match,
+                         diverged=sum(b.status != "ok" for b in batched))
+        totals["baseline"] += ref_per_case
+        totals["candidate"] += batch_per_case
+        totals["diff"] = max(totals["diff"], diff)
+        emit(dict(name=f"batched_simulator[{law}]", **rows[law]),
+             _line(f"batched_simulator[{law}]", rows[law]["ratio"], ref_per_case,
+                   batch_per_case, diff, "per case"))
+    ratio = totals["baseline"] / totals["candidate"]
+    note = (f"per case, both laws; reference timed on {n_ref} of {n} cases and scaled, "
+            f"batch on all {n}")
+    passed = ratio >= 100 and totals["diff"] < 1e-8
+    emit(dict(name="batched_simulator", ratio=ratio, baseline_seconds=totals["baseline"],
+              candidate_seconds=totals["candidate"], max_rel_diff=totals["diff"],
+              target="ratio >= 100, max rel diff J_M < 1e-8", passed=passed, n_cases=n,
+              n_reference_cases=n_ref, duration=cfg["duration"], sample_period=1.0,
+              reference_options=ref_options.as_dict(), laws=rows, note=note),
+         _line("batched_simulator", ratio, totals["baseline"], totals["candidate"],
+               totals["diff"], note))
+
+
+# ---------------------------------------------------------------------------------------------
+# optimum: built once vs Opti rebuilt per solve
+# ---------------------------------------------------------------------------------------------
+_FUNCTION_KEYS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+
+
+def _split(solves, build_seconds, wall):
+    fun = {k: sum(s["stats"].get(f"t_wall_{k}", 0.0) for s in solves) for k in _FUNCTION_KEYS}
+    solve_wall = sum(s["seconds"] for s in solves)
+    evaluation = sum(fun.values())
+    return {
+        "wall_seconds": wall,
+        "build_seconds": build_seconds,
+        "function_evaluation_seconds": evaluation,
+        "function_evaluation_by_kind": fun,
+        "ipopt_and_linear_algebra_seconds": max(solve_wall - evaluation, 0.0),
+        "other_seconds": max(wall - build_seconds - solve_wall, 0.0),
+        "ipopt_iterations": int(sum(max(s["iterations"], 0) for s in solves)),
+        "n_solves": len(solves),
+    }
+
+
+def _run_candidate(case, options):
+    """solve_optimum from cold NLP caches, with every build and IPOPT solve recorded."""
+    from solvers import optimum, transcription_hs, transcription_lgr
+
+    transcription_lgr._CACHE.clear()
+    transcription_hs._CACHE.clear()
+    solves, builds = [], []
+    orig_solve, orig_lgr, orig_hs = optimum._solve_nlp, optimum.get_lgr, optimum.get_hs
+
+    def solve_nlp(solver, x0, p, lbg, ubg):
+        r = orig_solve(solver, x0, p, lbg, ubg)
+        solves.append({"seconds": r["seconds"], "iterations": r["iterations"],
+                       "stats": dict(solver.stats())})
+        return r
+
+    def timed(fn):
+        def inner(*args, **kwargs):
+            t0 = time.perf_counter()
+            out = fn(*args, **kwargs)
+            builds.append(time.perf_counter() - t0)
+            return out
+        return inner
+
+    optimum._solve_nlp, optimum.get_lgr, optimum.get_hs = solve_nlp, timed(orig_lgr), timed(orig_hs)
+    try:
+        t0 = time.perf_counter()
+        result = optimum.solve_optimum(case, options)
+        wall = time.perf_counter() - t0
+    finally:
+        optimum._solve_nlp, optimum.get_lgr, optimum.get_hs = orig_solve, orig_lgr, orig_hs
+    return result, _split(solves, sum(builds), wall)
+
+
+def bench_optimum(cfg, emit):
+    from solvers.optimum import OptimumOptions
+    from solvers.optimum_baseline import solve_optimum_baseline
+
+    from .casefile import load_case, resolve_case
+
+    case = load_case(resolve_case(cfg["optimum_case"]))
+    options = OptimumOptions(**cfg["optimum_options"])
+    cand, cand_split = _run_candidate(case, options)
+    record = []
+    t0 = time.perf_counter()
+    base = solve_optimum_baseline(case, options, record=record)
+    wall = time.perf_counter() - t0
+    base_split = _split(record, sum(r["build_seconds"] for r in record), wall)
+    diff = abs(cand.J - base.J) / abs(cand.J)
+    ratio = base_split["wall_seconds"] / cand_split["wall_seconds"]
+    passed = ratio >= 5 and diff < 1e-9 and cand.status == base.status
+    note = (f"{case.name}; J*={cand.J:.12g} ({cand.status}) vs {base.J:.12g} ({base.status}); "
+            f"IPOPT iterations {cand_split['ipopt_iterations']} vs "
+            f"{base_split['ipopt_iterations']}")
+    emit(dict(name="optimum_built_once", ratio=ratio, baseline_seconds=base_split["wall_seconds"],
+              candidate_seconds=cand_split["wall_seconds"], max_rel_diff=diff,
+              target="ratio >= 5, J* equal to 1e-9", passed=passed, case=case.name,
+              case_sha256=case.sha256, options=options.as_dict(),
+              J_candidate=cand.J, J_baseline=base.J, status_candidate=cand.status,
+              status_baseline=base.status, candidate=cand_split, baseline=base_split),
+         _line("optimum_built_once", ratio, base_split["wall_seconds"],
+               cand_split["wall_seconds"], diff, note))
+    for label, split in (("candidate", cand_split), ("baseline", base_split)):
+        print(f"  {label}: build {split['build_seconds']:.3g}s, function evaluation "
+              f"{split['function_evaluation_seconds']:.3g}s, IPOPT + linear algebra "
+              f"{split['ipopt_and_linear_algebra_seconds']:.3g}s, other "
+              f"{split['other_seconds']:.3g}s, {split['ipopt_iterations']} iterations in "
+              f"{split['n_solves']} solves", flush=True)
+    return case, options
+
+
+# ---------------------------------------------------------------------------------------------
+# scaling
+# ---------------------------------------------------------------------------------------------
+def bench_mesh_scaling(cfg, emit, case, options):
+    from solvers.optimum import (_solve_nlp, _trajectory_to_lgr, initial_guesses)
+    from solvers.transcription_lgr import get_lgr, scaled_parameters
+
+    ipopt = options.ipopt_options()
+    guesses = initial_guesses(case, case.qT, case.wT, (0, -1))
+    name = "eigen[+0]" if guesses["eigen[+0]"][0] == 1 else "eigen[-1]"
+    sign, traj = guesses[name]
+    p = scaled_parameters(case.inertia, case.momentum_bias, case.duration, case.q0, case.w0,
+                          sign * case.qT, case.wT)[0]
+    rows = []
+    for N in cfg["mesh_sizes"]:
+        t0 = time.perf_counter()
+        tr = get_lgr(N, options.degree, ipopt)
+        build = time.perf_counter() - t0
+        x0, _ = _trajectory_to_lgr(tr, traj, case)
+        r = _solve_nlp(tr.solver, x0, p, tr.lbg, tr.ubg)
+        st = tr.solver.stats()
+        rows.append(dict(N=N, build_seconds=build, solve_seconds=r["seconds"],
+                         iterations=r["iterations"], status=r["status"],
+                         seconds_per_iteration=r["seconds"] / max(r["iterations"], 1),
+                         function_evaluation_seconds=sum(st.get(f"t_wall_{k}", 0.0)
+                                                         for k in _FUNCTION_KEYS)))
+    ok = [r for r in rows if r["status"] == "Solve_Succeeded"]
+    exp = _fit_exponent([r["N"] for r in ok], [r["solve_seconds"] for r in ok]) if len(ok) > 1 else None
+    exp_it = (_fit_exponent([r["N"] for r in ok], [r["seconds_per_iteration"] for r in ok])
+              if len(ok) > 1 else None)
+    text = ", ".join(f"N={r['N']}: {r['solve_seconds']:.3g}s/{r['iterations']} it" for r in rows)
+    emit(dict(name="scaling_mesh", exponent=exp, exponent_per_iteration=exp_it, case=case.name,
+              guess=name, rows=rows),
+         f"scaling_mesh: exponent={exp:.2f} (per iteration {exp_it:.2f}; solve time ~ N^e from "
+         f"the {name} guess on {case.name}; {text})")
+
+
+def bench_case_scaling(cfg, emit):
+    from solvers.batch import simulate_batch
+
+    from .random_cases import random_cases
+
+    cases = random_cases(max(max(cfg["sweep_sizes"]), cfg["worker_cases"]), seed=1,
+                         duration=cfg["duration"])
+    simulate_batch(cases[:4], "lagrange")  # warm-up (imports, caches)
+    rows = []
+    for n in cfg["sweep_sizes"]:
+        t0 = time.perf_counter()
+        simulate_batch(cases[:n], "lagrange")
+        rows.append(dict(n_cases=n, seconds=time.perf_counter() - t0))
+    exp = _fit_exponent([r["n_cases"] for r in rows], [r["seconds"] for r in rows])
+    text = ", ".join(f"{r['n_cases']}: {r['seconds']:.3g}s" for r in rows)
+    emit(dict(name="scaling_cases", exponent=exp, law="lagrange", rows=rows),
+         f"scaling_cases: exponent={exp:.2f} (batched lagrange wall time ~ n^e, 1 = linear; {text})")
+
+    n = cfg["worker_cases"]
+    times = {}
+    results = {}
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        results[workers] = simulate_batch(cases[:n], "lagrange", workers=workers)
+        times[workers] = time.perf_counter() - t0
+    diff = max(abs(a.J_M - b.J_M) / abs(a.J_M) for a, b in zip(results[1], results[2])
+               if a.status == "ok")
+    speedup = times[1] / times[2]
+    efficiency = speedup / 2
+    emit(dict(name="scaling_workers", ratio=speedup, baseline_seconds=times[1],
+              candidate_seconds=times[2], max_rel_diff=diff, efficiency=efficiency,
+              n_cases=n, law="lagrange", cpu_count=os.cpu_count()),
+         _line("scaling_workers", speedup, times[1], times[2], diff,
+               f"{n} cases, 1 vs 2 worker processes, efficiency {efficiency:.2f}, "
+               f"{os.cpu_count()} CPUs shared"))
+
+
+# ---------------------------------------------------------------------------------------------
+# memory
+# ---------------------------------------------------------------------------------------------
+_MEMORY_SCRIPT = r"""
+import json, resource, sys, time
+from benchmark.random_cases import random_cases
+from solvers.batch import simulate_batch
+n, duration = int(sys.argv[1]), float(sys.argv[2])
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+cases = random_cases(n, seed=2, duration=duration)
+after_cases = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+t0 = time.perf_counter()
+out = {}
+for law in ("lagrange", "osculating"):
+    res = simulate_batch(cases, law)
+    out[law] = sum(r.status == "ok" for r in res)
+seconds = time.perf_counter() - t0
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"n_cases": n, "rss_after_imports_kib": before, "rss_after_cases_kib": after_cases,
+                  "peak_rss_kib": peak, "seconds": seconds, "ok": out}))
+"""
+
+
+def bench_memory(cfg, emit):
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-c", _MEMORY_SCRIPT, str(cfg["memory_cases"]),
+                           str(cfg["duration"])], capture_output=True, text=True, env=env,
+                          cwd=root, timeout=3600)
+    if proc.returncode != 0:
+        raise RuntimeError(f"memory subprocess failed: {proc.stderr[-2000:]}")
+    data = json.loads(proc.stdout.strip().splitlines()[-1])
+    peak_mib = data["peak_rss_kib"] / 1024.0  # ru_maxrss is in KiB on Linux
+    passed = peak_mib < 1024.0
+    emit(dict(name="memory", peak_rss_mib=peak_mib, limit_mib=1024.0, passed=passed,
+              method="resource.getrusage(RUSAGE_SELF).ru_maxrss in a fresh subprocess",
+              **data),
+         f"memory: peak_rss={peak_mib:.0f} MiB (limit 1024 MiB; {data['n_cases']} cases, both "
+         f"laws, {data['seconds']:.3g}s; {data['rss_after_imports_kib'] / 1024:.0f} MiB after "
+         f"imports)")
+
+
+# ---------------------------------------------------------------------------------------------
+def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
+    """Run every target (or those named in ``only``), print one line each, write ``out``."""
+    from .io import provenance, write_json
+
+    cfg = QUICK if quick else FULL
+    report = {"benchmark": "slewbench perf", "quick": bool(quick), "config": cfg,
+              "machine": _machine(), "provenance": provenance(), "targets": [], "lines": []}
+    started = time.perf_counter()
+
+    def emit(entry, line):
+        entry["line"] = line
+        report["targets"].append(entry)
+        report["lines"].append(line)
+        print(line, flush=True)
+
+    def want(name):
+        return only is None or name in only
+
+    if want("simulator"):
+        bench_simulator(cfg, emit)
+    if want("optimum") or want("mesh"):
+        from solvers.optimum import OptimumOptions
+
+        from .casefile import load_case, resolve_case
+
+        if want("optimum"):
+            case, options = bench_optimum(cfg, emit)
+        else:
+            case = load_case(resolve_case(cfg["optimum_case"]))
+            options = OptimumOptions(**cfg["optimum_options"])
+        if want("mesh"):
+            bench_mesh_scaling(cfg, emit, case, options)
+    if want("cases"):
+        bench_case_scaling(cfg, emit)
+    if want("memory"):
+        bench_memory(cfg, emit)
+    report["total_seconds"] = time.perf_counter() - started
+    report["machine"]["load_average_end"] = (list(os.getloadavg())
+                                             if hasattr(os, "getloadavg") else None)
+    write_json(out, report)
+    print(f"wrote {out}", flush=True)
+    return report
+
+
+_TARGETS = ("simulator", "optimum", "mesh", "cases", "memory")
+
+
+def _configure(parser):
+    parser.add_argument("--quick", action="store_true",
+                        help="small sizes (smoke test; the ratios are not meaningful)")
+    parser.add_argument("--out", default=DEFAULT_OUT, help=f"output JSON (default {DEFAULT_OUT})")
+    parser.add_argument("--only", default=None,
+                        help=f"comma-separated subset of {','.join(_TARGETS)}")
+
+
+def _cmd(args) -> int:
+    only = None
+    if args.only:
+        only = {s.strip() for s in args.only.split(",") if s.strip()}
+        unknown = only - set(_TARGETS)
+        if unknown:
+            from .errors import InputError
+
+            raise InputError(field="--only", message=f"unknown target(s) {sorted(unknown)}; "
+                                                     f"valid: {', '.join(_TARGETS)}")
+    run_benchmark(quick=args.quick, out=args.out, only=only)
+    return 0
+
+
+def add_parser(subparsers, add_common=None):
+    """Register ``slewbench bench`` (the shared run options do not apply here)."""
+    p = subparsers.add_parser("bench", help="performance benchmark: batched simulator, "
+                                            "built-once optimum, scaling, memory")
+    _configure(p)
+    p.set_defaults(func=_cmd)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmark.perf", description=__doc__.split("\n")[0])
+    _configure(parser)
+    args = parser.parse_args(argv)
+    try:
+        return _cmd(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
