@@ -25,7 +25,6 @@ J_M in N^2 m^2 s, no 1/2 factor).
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -71,7 +70,6 @@ def _peak_times(t, e, split):
 
 def measure_claims(outcomes, audits, dt_study=None):
     """The paper's quantitative claims with our measured value and a verdict (list of dicts)."""
-    from solvers.attitude import eigen_angle
     from solvers.sensitivity import scaled_sensitivities
 
     from .figures import _error_with_coast, _jr
@@ -279,12 +277,19 @@ INTERPRETATIONS = [
 ]
 
 
+def _markdown_table(summary) -> str:
+    """benchmark.tables.format_markdown with the '|' of the 'peak |M|' header escaped (a bare
+    '|' inside a cell splits the Markdown column)."""
+    from .tables import format_markdown
+
+    return format_markdown(summary).replace("peak |M|", "peak \\|M\\|", 1)
+
+
 def _fmt(v, f="{:.6g}"):
     return "-" if v is None else f.format(v)
 
 
 def report_markdown(summary, claims, audits, dt_study, opt_sens, figures) -> str:
-    from .tables import format_markdown
 
     lines = ["# Reproduction of Tanygin, 'Closed-loop near-optimal slew control using "
              "interpolation polynomials without angular velocity'", "",
@@ -294,14 +299,15 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures) -> str
                                    f"{c['slew_angle_deg']:.2f} deg)" for c in summary["cases"]),
              "", "## Claims of the paper and what we measure", "",
              "| claim | where | measured | verdict |", "|---|---|---|---|"]
+    esc = lambda text: str(text).replace("|", "\\|")  # noqa: E731  (Markdown cell)
     for c in claims:
         note = f" ({c['note']})" if c["note"] else ""
-        lines.append(f"| {c['claim']} | {c['source']} | {c['measured']}{note} | "
-                     f"**{c['verdict']}** |")
+        lines.append(f"| {esc(c['claim'])} | {esc(c['source'])} | {esc(c['measured'])}"
+                     f"{esc(note)} | **{esc(c['verdict'])}** |")
     lines += ["", "## Results table (J_M in N^2 m^2 s)", "",
               "`gap = (J_M - J*)/J*`; `gap_matched` is against the optimum to the terminal state "
               "the law actually reached. A negative `gap` means the law missed the target rate.",
-              "", format_markdown(summary)]
+              "", _markdown_table(summary)]
     lines += ["## Analytic sensitivities (Eqs 60-62)", "",
               "See `sensitivity_lambda.md`; values 1 = constant-acceleration trajectory.", ""]
     if dt_study is not None:
@@ -328,7 +334,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
 
     from .casefile import load_case, resolve_case
     from .run import run_case
-    from .tables import format_latex, format_markdown
+    from .tables import format_latex
 
     say = progress or (lambda s: None)
     out_dir = Path(out_dir)
@@ -358,7 +364,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     write_csv(out_dir / "sensitivity_lambda.csv", keys, [[r[k] for k in keys] for r in srows],
               [f"slewbench {prov['version']} git {prov['git_commit']}",
                "scaled sensitivities of Eqs 60-62; 1 = constant-acceleration trajectory"])
-    md = ["| lambda | S_r(k|k) | S_p(k|N) | S_r(k|N) |", "|---:|---:|---:|---:|"]
+    md = ["| lambda | S_r(k\\|k) | S_p(k\\|N) | S_r(k\\|N) |", "|---:|---:|---:|---:|"]
     md += [f"| {r['lambda']:.2f} | {r['S_r_kk']:.4f} | {r['S_p_kN']:.4f} | {r['S_r_kN']:.4f} |"
            for r in srows]
     atomic_write_text(out_dir / "sensitivity_lambda.md", "\n".join(md) + "\n")
@@ -401,7 +407,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     summary["claims"] = claims
     summary["seconds"] = time.perf_counter() - started
 
-    atomic_write_text(out_dir / "table.md", format_markdown(summary))
+    atomic_write_text(out_dir / "table.md", _markdown_table(summary))
     atomic_write_text(out_dir / "table.tex", "% requires \\usepackage{booktabs}\n"
                       + format_latex(summary))
     header, rows = table_csv_rows(summary)
