@@ -47,8 +47,13 @@ sample period together), whatever their order in the file; the spec order only o
 cases (the last parameter varies fastest) and the CSV columns. A grid case keeps the base's
 (q0, qT, wT) and derives ``qT_next`` for its own sample period (``Case.with_changes``), so its
 ``target_given`` is ``"wT"`` even at the base's own parameter values; its name is
-``<base>@<param>=<value>,...``. Random case ``i`` is ``random-<seed>-<i>`` as in
-:func:`~benchmark.random_cases.random_cases` and does not depend on ``n``.
+``<base>@<param>=<value>+...`` (no comma, so no CSV quoting). Random case ``i`` is
+``random-<seed>-<i>`` as in :func:`~benchmark.random_cases.random_cases` and does not depend
+on ``n``. Parts are keyed by the case hash, which includes the name.
+
+Command-line flags do not override the spec (the spec is the record of what was run); the
+command adds only where and how: ``--out``, ``--workers``, ``--dask``, ``--cache-dir``,
+``--no-cache``, ``--retry-failed``, ``--no-progress``.
 
 Aggregate bins: for a grid each parameter's values are its bins; ``slew_angle_deg`` (every case)
 is binned by ``aggregate.bins`` or by default edges 0, 45, 90, 135, 180 deg.
@@ -452,7 +457,7 @@ def apply_parameters(base, setting):
     for key in ("duration", "sample_period"):
         if key in setting:
             changes[key] = setting[key]
-    label = ",".join(f"{k}={v!r}" for k, v in setting.items())
+    label = "+".join(f"{k}={v!r}" for k, v in setting.items())
     return base.with_changes(name=f"{base.name}@{label}", inertia=inertia, w0=w0, wT=wT,
                              description=f"{base.name} with {label}",
                              source=f"sweep grid on {base.name} ({base.sha256[:12]})",

@@ -94,7 +94,7 @@ def test_grid_is_a_cartesian_product_keeping_the_target_rate():
         a = sc.params["inertia_asymmetry"]
         np.testing.assert_allclose(np.diag(c.inertia), 1000.0 * np.array([1 + a, 1, 1 - a]))
     assert len({sc.case.sha256 for sc in spec.cases}) == 8
-    assert spec.cases[0].case.name == "paper-1@sample_period=1.0,w0_scale=0.0,inertia_asymmetry=0.0"
+    assert spec.cases[0].case.name == "paper-1@sample_period=1.0+w0_scale=0.0+inertia_asymmetry=0.0"
 
 
 def test_random_family_matches_random_cases(small_spec):
