@@ -122,3 +122,16 @@ def test_rerun_into_same_directory_removes_stale_histories(tmp_path):
                  "--out", str(out)]) == 0
     assert (out / "spherical-rest" / "lagrange.csv").exists()
     assert not (out / "spherical-rest" / "osculating.csv").exists()
+
+
+def test_result_files_honour_the_umask(tmp_path):
+    import os
+
+    from benchmark.io import atomic_write_text
+
+    old = os.umask(0o022)
+    try:
+        path = atomic_write_text(tmp_path / "x.json", "{}")
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o644
