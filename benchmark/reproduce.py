@@ -322,8 +322,10 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures) -> str
     lines += [f"- **{k}**: {v}" for k, v in ERRATA]
     lines += ["", "## Interpretation choices (NOTES section 4)", ""]
     lines += [f"- {x}" for x in INTERPRETATIONS]
-    lines += ["", "## Figures", ""]
-    lines += [f"- `{p}`" for p in figures]
+    lines += ["", "## Figures", "",
+              "PNG at the resolution given by --dpi; a PDF of each is written beside it (the "
+              "committed results/paper keeps the PNGs only).", ""]
+    lines += [f"![{Path(p).stem}]({p})" + "\n" for p in figures if str(p).endswith(".png")]
     return "\n".join(lines) + "\n"
 
 
