@@ -275,28 +275,22 @@ FIGURES = {
 def make_figures(outcomes, out_dir, dpi=110, pdf=True):
     """Draw every figure into ``out_dir``; returns the list of written paths.
 
-    Each file is written to a temporary name and renamed into place (atomic).
+    Each file is rendered in memory and written with :func:`benchmark.io.atomic_write_bytes`
+    (temporary file + rename, permissions from the umask). PNG and PDF metadata carry no
+    timestamps or versions, so unchanged figures are byte-identical between runs.
     """
-    import os
-    import tempfile
+    import io
+
+    from .io import atomic_write_bytes
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for name, func in FIGURES.items():
         fig = func(outcomes)
         for ext in (("png", "pdf") if pdf else ("png",)):
-            path = out_dir / f"{name}.{ext}"
-            fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{name}.", suffix=f".{ext}")
-            os.close(fd)
-            try:
-                meta = {"Software": None} if ext == "png" else {"Creator": None, "Producer": None,
-                                                                 "CreationDate": None}
-                fig.savefig(tmp, format=ext, dpi=dpi, metadata=meta)
-                os.replace(tmp, path)
-            except BaseException:
-                if os.path.exists(tmp):
-                    os.unlink(tmp)
-                raise
-            paths.append(path)
+            meta = {"Software": None} if ext == "png" else {"Creator": None, "Producer": None,
+                                                             "CreationDate": None}
+            buf = io.BytesIO()
+            fig.savefig(buf, format=ext, dpi=dpi, metadata=meta)
+            paths.append(atomic_write_bytes(out_dir / f"{name}.{ext}", buf.getvalue()))
     return paths
