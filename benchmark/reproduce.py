@@ -33,6 +33,7 @@ import numpy as np
 
 from .errors import InputError
 from .io import atomic_write_text, json_safe, provenance, write_csv, write_json
+from .tables import format_markdown
 
 __all__ = ["reproduce", "add_parser", "PAPER_CASES", "measure_claims", "table_csv_rows"]
 
@@ -277,14 +278,6 @@ INTERPRETATIONS = [
 ]
 
 
-def _markdown_table(summary) -> str:
-    """benchmark.tables.format_markdown with the '|' of the 'peak |M|' header escaped (a bare
-    '|' inside a cell splits the Markdown column)."""
-    from .tables import format_markdown
-
-    return format_markdown(summary).replace("peak |M|", "peak \\|M\\|", 1)
-
-
 def _fmt(v, f="{:.6g}"):
     return "-" if v is None else f.format(v)
 
@@ -307,7 +300,7 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures) -> str
     lines += ["", "## Results table (J_M in N^2 m^2 s)", "",
               "`gap = (J_M - J*)/J*`; `gap_matched` is against the optimum to the terminal state "
               "the law actually reached. A negative `gap` means the law missed the target rate.",
-              "", _markdown_table(summary)]
+              "", format_markdown(summary)]
     lines += ["## Analytic sensitivities (Eqs 60-62)", "",
               "See `sensitivity_lambda.md`; values 1 = constant-acceleration trajectory.", ""]
     if dt_study is not None:
@@ -409,7 +402,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     summary["claims"] = claims
     summary["seconds"] = time.perf_counter() - started
 
-    atomic_write_text(out_dir / "table.md", _markdown_table(summary))
+    atomic_write_text(out_dir / "table.md", format_markdown(summary))
     atomic_write_text(out_dir / "table.tex", "% requires \\usepackage{booktabs}\n"
                       + format_latex(summary))
     header, rows = table_csv_rows(summary)

@@ -13,7 +13,7 @@ COLUMNS = (
     ("gap", "gap", "{:+.4%}"),
     ("gap_matched", "gap_matched", "{:+.4%}"),
     ("Jr", "Jr [rad/s]", "{:.6g}"),
-    ("peak_torque", "peak |M| [N m]", "{:.4g}"),
+    ("peak_torque", "peak torque [N m]", "{:.4g}"),
     ("err_T_deg", "err T [deg]", "{:.3e}"),
     ("err_T_next_deg", "err T+dt [deg]", "{:.3e}"),
     ("rate_err_T_deg_s", "rate err T [deg/s]", "{:.3e}"),
