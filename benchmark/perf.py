@@ -22,8 +22,9 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
     against the number of cases (fitted exponent, 1 = linear) and against 1 and 2 worker
     processes (speed-up and parallel efficiency).
 ``memory``
-    Peak RSS (``resource.getrusage``) of a 1,000-case batched run of both laws in a fresh
-    subprocess; target < 1 GiB.
+    Peak RSS of a 1,000-case batched run of both laws in a fresh subprocess (``VmHWM`` from
+    ``/proc/self/status``; ``resource.getrusage`` is the fallback, but its ``ru_maxrss``
+    survives ``execve`` and would report the parent's peak); target < 1 GiB.
 
 Every figure is printed as one line and written with machine information and provenance to
 ``results/perf.json`` (atomic write). ``--quick`` uses small sizes (a smoke test; ratios are
@@ -48,10 +49,10 @@ __all__ = ["run_benchmark", "add_parser", "main"]
 DEFAULT_OUT = "results/perf.json"
 
 FULL = dict(sim_cases=256, ref_cases=16, duration=180.0, mesh_sizes=(10, 20, 40, 80),
-            sweep_sizes=(64, 128, 256), worker_cases=256, memory_cases=1000,
+            sweep_sizes=(64, 128, 256, 512), worker_cases=(256, 1024), memory_cases=1000,
             optimum_case="paper-3", optimum_options={})
 QUICK = dict(sim_cases=16, ref_cases=2, duration=20.0, mesh_sizes=(5, 10), sweep_sizes=(8, 16),
-             worker_cases=16, memory_cases=50, optimum_case="paper-3",
+             worker_cases=(16,), memory_cases=50, optimum_case="paper-3",
              optimum_options=dict(mesh_intervals=10, windings=(0,), max_refinements=1,
                                   hs_intervals=40, mesh_tol=1e-3, second_tol=1e-3))
 
@@ -136,28 +137,43 @@ def bench_simulator(cfg, emit):
 _FUNCTION_KEYS = ("nlp_f", "nlp_g", "nlp_grad", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 
 
-def _split(solves, build_seconds, wall):
+def _split(solves, build_seconds, wall, builds=None):
+    """Wall time of a solve_optimum run split into building, NLP function evaluations, IPOPT's
+    own work (mostly the MUMPS linear algebra) and the rest (guesses, re-integration, Python).
+
+    ``seconds`` of a solve is its wall time; where the stats have ``t_wall_total`` (the Opti
+    baseline sets ``record_time``) the difference is NLP setup inside ``Opti.solve`` and is
+    counted as building.
+    """
     fun = {k: sum(s["stats"].get(f"t_wall_{k}", 0.0) for s in solves) for k in _FUNCTION_KEYS}
     solve_wall = sum(s["seconds"] for s in solves)
+    ipopt_call = sum(s["stats"].get("t_wall_total", s["seconds"]) for s in solves)
+    setup_in_solve = max(solve_wall - ipopt_call, 0.0)
     evaluation = sum(fun.values())
-    return {
+    out = {
         "wall_seconds": wall,
-        "build_seconds": build_seconds,
+        "build_seconds": build_seconds + setup_in_solve,
+        "build_expression_seconds": build_seconds,
+        "build_nlp_setup_in_solve_seconds": setup_in_solve,
         "function_evaluation_seconds": evaluation,
         "function_evaluation_by_kind": fun,
-        "ipopt_and_linear_algebra_seconds": max(solve_wall - evaluation, 0.0),
+        "ipopt_and_linear_algebra_seconds": max(ipopt_call - evaluation, 0.0),
         "other_seconds": max(wall - build_seconds - solve_wall, 0.0),
         "ipopt_iterations": int(sum(max(s["iterations"], 0) for s in solves)),
         "n_solves": len(solves),
     }
+    if builds is not None:
+        out["builds"] = builds
+    return out
 
 
-def _run_candidate(case, options):
-    """solve_optimum from cold NLP caches, with every build and IPOPT solve recorded."""
+def _run_candidate(case, options, cold=True):
+    """solve_optimum (from cold NLP caches if ``cold``), every build and IPOPT solve recorded."""
     from solvers import optimum, transcription_hs, transcription_lgr
 
-    transcription_lgr._CACHE.clear()
-    transcription_hs._CACHE.clear()
+    if cold:
+        transcription_lgr._CACHE.clear()
+        transcription_hs._CACHE.clear()
     solves, builds = [], []
     orig_solve, orig_lgr, orig_hs = optimum._solve_nlp, optimum.get_lgr, optimum.get_hs
 
@@ -167,22 +183,23 @@ def _run_candidate(case, options):
                        "stats": dict(solver.stats())})
         return r
 
-    def timed(fn):
-        def inner(*args, **kwargs):
+    def timed(fn, kind):
+        def inner(N, *args, **kwargs):
             t0 = time.perf_counter()
-            out = fn(*args, **kwargs)
-            builds.append(time.perf_counter() - t0)
+            out = fn(N, *args, **kwargs)
+            builds.append({"kind": kind, "N": int(N), "seconds": time.perf_counter() - t0})
             return out
         return inner
 
-    optimum._solve_nlp, optimum.get_lgr, optimum.get_hs = solve_nlp, timed(orig_lgr), timed(orig_hs)
+    optimum._solve_nlp = solve_nlp
+    optimum.get_lgr, optimum.get_hs = timed(orig_lgr, "lgr"), timed(orig_hs, "hermite_simpson")
     try:
         t0 = time.perf_counter()
         result = optimum.solve_optimum(case, options)
         wall = time.perf_counter() - t0
     finally:
         optimum._solve_nlp, optimum.get_lgr, optimum.get_hs = orig_solve, orig_lgr, orig_hs
-    return result, _split(solves, sum(builds), wall)
+    return result, _split(solves, sum(b["seconds"] for b in builds), wall, builds)
 
 
 def bench_optimum(cfg, emit):
@@ -193,7 +210,8 @@ def bench_optimum(cfg, emit):
 
     case = load_case(resolve_case(cfg["optimum_case"]))
     options = OptimumOptions(**cfg["optimum_options"])
-    cand, cand_split = _run_candidate(case, options)
+    cand, cand_split = _run_candidate(case, options, cold=True)
+    warm, warm_split = _run_candidate(case, options, cold=False)
     record = []
     t0 = time.perf_counter()
     base = solve_optimum_baseline(case, options, record=record)
@@ -213,7 +231,18 @@ def bench_optimum(cfg, emit):
               status_baseline=base.status, candidate=cand_split, baseline=base_split),
          _line("optimum_built_once", ratio, base_split["wall_seconds"],
                cand_split["wall_seconds"], diff, note))
-    for label, split in (("candidate", cand_split), ("baseline", base_split)):
+    warm_diff = abs(warm.J - base.J) / abs(base.J)
+    warm_ratio = base_split["wall_seconds"] / warm_split["wall_seconds"]
+    emit(dict(name="optimum_built_once[warm]", ratio=warm_ratio,
+              baseline_seconds=base_split["wall_seconds"],
+              candidate_seconds=warm_split["wall_seconds"], max_rel_diff=warm_diff,
+              target="ratio >= 5, J* equal to 1e-9",
+              passed=warm_ratio >= 5 and warm_diff < 1e-9, case=case.name, candidate=warm_split),
+         _line("optimum_built_once[warm]", warm_ratio, base_split["wall_seconds"],
+               warm_split["wall_seconds"], warm_diff,
+               "NLPs already built, as for every case after the first of a sweep"))
+    for label, split in (("candidate", cand_split), ("candidate warm", warm_split),
+                         ("baseline", base_split)):
         print(f"  {label}: build {split['build_seconds']:.3g}s, function evaluation "
               f"{split['function_evaluation_seconds']:.3g}s, IPOPT + linear algebra "
               f"{split['ipopt_and_linear_algebra_seconds']:.3g}s, other "
@@ -264,7 +293,7 @@ def bench_case_scaling(cfg, emit):
 
     from .random_cases import random_cases
 
-    cases = random_cases(max(max(cfg["sweep_sizes"]), cfg["worker_cases"]), seed=1,
+    cases = random_cases(max(max(cfg["sweep_sizes"]), max(cfg["worker_cases"])), seed=1,
                          duration=cfg["duration"])
     simulate_batch(cases[:4], "lagrange")  # warm-up (imports, caches)
     rows = []
@@ -277,23 +306,29 @@ def bench_case_scaling(cfg, emit):
     emit(dict(name="scaling_cases", exponent=exp, law="lagrange", rows=rows),
          f"scaling_cases: exponent={exp:.2f} (batched lagrange wall time ~ n^e, 1 = linear; {text})")
 
-    n = cfg["worker_cases"]
-    times = {}
-    results = {}
+    for n in cfg["worker_cases"]:
+        _workers_row(cases[:n], emit)
+
+
+def _workers_row(cases, emit):
+    from solvers.batch import simulate_batch
+
+    n = len(cases)
+    times, results = {}, {}
     for workers in (1, 2):
         t0 = time.perf_counter()
-        results[workers] = simulate_batch(cases[:n], "lagrange", workers=workers)
+        results[workers] = simulate_batch(cases, "lagrange", workers=workers)
         times[workers] = time.perf_counter() - t0
     diff = max(abs(a.J_M - b.J_M) / abs(a.J_M) for a, b in zip(results[1], results[2])
                if a.status == "ok")
     speedup = times[1] / times[2]
     efficiency = speedup / 2
-    emit(dict(name="scaling_workers", ratio=speedup, baseline_seconds=times[1],
+    emit(dict(name=f"scaling_workers[{n}]", ratio=speedup, baseline_seconds=times[1],
               candidate_seconds=times[2], max_rel_diff=diff, efficiency=efficiency,
               n_cases=n, law="lagrange", cpu_count=os.cpu_count()),
-         _line("scaling_workers", speedup, times[1], times[2], diff,
-               f"{n} cases, 1 vs 2 worker processes, efficiency {efficiency:.2f}, "
-               f"{os.cpu_count()} CPUs shared"))
+         _line(f"scaling_workers[{n}]", speedup, times[1], times[2], diff,
+               f"{n} cases, 1 vs 2 worker processes over halves, efficiency {efficiency:.2f}, "
+               f"{os.cpu_count()} CPUs shared with other users"))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -301,21 +336,37 @@ def bench_case_scaling(cfg, emit):
 # ---------------------------------------------------------------------------------------------
 _MEMORY_SCRIPT = r"""
 import json, resource, sys, time
+
+
+def peak_kib():
+    # VmHWM is this process image's high-water mark; ru_maxrss survives execve on Linux, so in a
+    # child of a big process it would report the parent's peak
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
 from benchmark.random_cases import random_cases
 from solvers.batch import simulate_batch
 n, duration = int(sys.argv[1]), float(sys.argv[2])
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+before = peak_kib()
 cases = random_cases(n, seed=2, duration=duration)
-after_cases = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+after_cases = peak_kib()
 t0 = time.perf_counter()
 out = {}
 for law in ("lagrange", "osculating"):
     res = simulate_batch(cases, law)
     out[law] = sum(r.status == "ok" for r in res)
 seconds = time.perf_counter() - t0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(json.dumps({"n_cases": n, "rss_after_imports_kib": before, "rss_after_cases_kib": after_cases,
-                  "peak_rss_kib": peak, "seconds": seconds, "ok": out}))
+                  "peak_rss_kib": peak_kib(),
+                  "ru_maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
+                  "seconds": seconds, "ok": out}))
 """
 
 
@@ -331,7 +382,8 @@ def bench_memory(cfg, emit):
     peak_mib = data["peak_rss_kib"] / 1024.0  # ru_maxrss is in KiB on Linux
     passed = peak_mib < 1024.0
     emit(dict(name="memory", peak_rss_mib=peak_mib, limit_mib=1024.0, passed=passed,
-              method="resource.getrusage(RUSAGE_SELF).ru_maxrss in a fresh subprocess",
+              method="VmHWM of /proc/self/status in a fresh subprocess (falls back to "
+                     "resource.getrusage ru_maxrss, which Linux carries over execve)",
               **data),
          f"memory: peak_rss={peak_mib:.0f} MiB (limit 1024 MiB; {data['n_cases']} cases, both "
          f"laws, {data['seconds']:.3g}s; {data['rss_after_imports_kib'] / 1024:.0f} MiB after "

@@ -439,7 +439,8 @@ def simulate_batch(cases, law_name="lagrange", options: SimulationOptions | None
     workers : int
         With more than one, chunks of the batch run in that many processes.
     **law_options
-        Passed to the law's constructor (e.g. ``terminal_margin`` for osculating).
+        Passed to the law's constructor (e.g. ``terminal_margin`` for osculating); the
+        lagrange law's per-case ``q_before`` is not supported.
 
     Returns
     -------
@@ -449,6 +450,9 @@ def simulate_batch(cases, law_name="lagrange", options: SimulationOptions | None
     """
     options = options or SimulationOptions()
     get_law(law_name)  # reject unknown names early, listing the valid ones
+    if "q_before" in law_options:
+        raise ValueError("simulate_batch derives q(-dt) per case (torque-free backward coast); "
+                         "a single q_before option cannot apply to a batch")
     cases = list(cases)
     if steps_per_interval < 1:
         raise ValueError(f"steps_per_interval must be >= 1, got {steps_per_interval}")

@@ -81,7 +81,9 @@ def _run_opti(opti, x, J, x0, ipopt):
     CasADi/IPOPT timing statistics."""
     t0 = time.perf_counter()
     opti.set_initial(x, x0)
-    opti.solver("ipopt", {"print_time": False, "expand": False}, dict(ipopt))
+    # record_time: the stats then hold t_wall_total, the IPOPT call without the NLP setup that
+    # Opti does inside solve() (derivative graphs, nlpsol construction)
+    opti.solver("ipopt", {"print_time": False, "expand": False, "record_time": True}, dict(ipopt))
     out = {}
     try:
         sol = opti.solve()

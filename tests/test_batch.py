@@ -153,6 +153,7 @@ def test_perf_quick_writes_valid_json(tmp_path):
                           capture_output=True, text=True, timeout=1200)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
-    assert {t["name"] for t in data["targets"]} >= {"batched_simulator", "optimum_built_once"}
+    assert {t["name"] for t in data["targets"]} >= {"batched_simulator", "optimum_built_once",
+                                                   "scaling_mesh", "memory"}
     assert "ratio=" in proc.stdout
     assert data["machine"]["cpu_count"] >= 1 and "git_commit" in data["provenance"]
