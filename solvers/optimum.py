@@ -15,7 +15,8 @@ Legendre-Gauss-Radau NLP of :mod:`solvers.transcription_lgr` (built once per mes
 from several initial guesses for both target signs, plus optional warm starts from the laws'
 closed-loop trajectories, keeps every distinct local optimum, and certifies the best one by
 
-1. mesh refinement (N doubled until J* changes by less than ``mesh_tol`` relative);
+1. mesh refinement (N doubled until the estimated relative error of J*, a Richardson
+   estimate in the asymptotic regime, is below ``mesh_tol``: :func:`mesh_error_estimate`);
 2. re-integration of the optimal torque polynomial with scipy DOP853 (rtol 1e-12) through
    :mod:`solvers.dynamics`, i.e. independently of the CasADi expressions: terminal attitude and
    rate errors, and the re-integrated J;
@@ -41,7 +42,8 @@ from .dynamics import angular_acceleration, quat_derivative, torque_for
 from .transcription_hs import get_hs
 from .transcription_lgr import get_lgr, lagrange_basis_matrix, scaled_parameters
 
-__all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "initial_guesses"]
+__all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "initial_guesses",
+           "mesh_error_estimate"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,7 +69,7 @@ class OptimumOptions:
     refine : bool
         Mesh refinement of the best optimum (required for ``status == "certified"``).
     mesh_tol : float
-        Relative change of J* between two meshes that ends the refinement.
+        Estimated relative error of J* (:func:`mesh_error_estimate`) that ends the refinement.
     max_refinements : int
         At most this many doublings of the mesh.
     resim_tol : float
@@ -245,6 +247,26 @@ def initial_guesses(case: Case, qT, wT, windings=(-2, -1, 0, 1, 2), n=1001):
         w = wc + np.outer(ds / T, corr)  # approximate (exact for aligned rates)
         out[label] = (sgn, _with_torque(case, t, q, w))
     return out
+
+
+# A change between meshes below this is taken as inside the asymptotic convergence regime, where
+# the Richardson estimate of the finer mesh's error is trusted (see mesh_error_estimate).
+_ASYMPTOTIC_CHANGE = 1e-6
+
+
+def mesh_error_estimate(J_coarse, J_fine, degree, ratio=2):
+    """Estimated relative error of ``J_fine`` after refining the mesh by ``ratio``.
+
+    Radau IIA collocation of degree ``d`` converges in the cost like ``h^(2d-1)`` on a smooth
+    problem (measured on paper case 3 at d = 5: the change falls by 484 per halving of h, against
+    2^9 = 512). Once the change between meshes is small (< 1e-6 relative, the asymptotic
+    regime), the Richardson estimate ``|J_fine - J_coarse|/(ratio^(2d-1) - 1)`` is the error of
+    ``J_fine``; before that the raw change is used, which is conservative.
+    """
+    change = abs(J_fine - J_coarse) / abs(J_fine)
+    if change >= _ASYMPTOTIC_CHANGE:
+        return change
+    return change / (ratio ** (2 * degree - 1) - 1)
 
 
 def _continuous_sign(q):
@@ -470,12 +492,14 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
                 problems.append(f"refinement to N={tr2.N} did not converge ({r['status']})")
                 break
             J_new = r["f"] * Jfac
-            rel_error = abs(J_new - J_best) / abs(J_new)
+            rel_error = mesh_error_estimate(J_best, J_new, options.degree)
+            cert["meshes"][-1]["change"] = abs(J_new - J_best) / abs(J_new)
             tr, best_x, J_best = tr2, r["x"], J_new
             if rel_error < options.mesh_tol:
                 break
         if rel_error is None or rel_error >= options.mesh_tol:
-            problems.append(f"mesh refinement: relative change {rel_error} >= {options.mesh_tol}")
+            problems.append(f"mesh refinement: estimated relative error {rel_error} >= "
+                            f"{options.mesh_tol}")
     else:
         problems.append("mesh refinement switched off")
 

@@ -37,6 +37,7 @@ from .optimum import (
     _resimulate,
     _trajectory_to_lgr,
     initial_guesses,
+    mesh_error_estimate,
 )
 from .transcription_lgr import LGRTranscription, _qmul, scaled_parameters
 
@@ -283,12 +284,13 @@ def solve_optimum_baseline(case: Case, options: OptimumOptions | None = None, wa
                 problems.append(f"refinement to N={tr2.N} did not converge ({r['status']})")
                 break
             J_new = r["f"] * Jfac
-            rel_error = abs(J_new - J_best) / abs(J_new)
+            rel_error = mesh_error_estimate(J_best, J_new, d)
             tr, best_x, J_best = tr2, r["x"], J_new
             if rel_error < options.mesh_tol:
                 break
         if rel_error is None or rel_error >= options.mesh_tol:
-            problems.append(f"mesh refinement: relative change {rel_error} >= {options.mesh_tol}")
+            problems.append(f"mesh refinement: estimated relative error {rel_error} >= "
+                            f"{options.mesh_tol}")
     else:
         problems.append("mesh refinement switched off")
 
