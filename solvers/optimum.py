@@ -481,7 +481,7 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
     J_best = best_rec["J"]
     if options.refine:
         for _ in range(options.max_refinements):
-            tr2 = get_lgr(2 * tr.N, options.degree, ipopt)
+            tr2 = get_lgr(2 * tr.N, options.degree, ipopt, mapped=True)
             S, U = tr.evaluate(best_x, tr2.node_times())
             _, U = tr.evaluate(best_x, tr2.control_times())
             r = _solve_nlp(tr2.solver, tr2.pack(S, U), p, tr2.lbg, tr2.ubg)

@@ -45,40 +45,47 @@ class HSTranscription:
 
 
 def _build(N: int, ipopt_options: dict) -> HSTranscription:
+    # One segment's defects and cost as an SX function, mapped over the mesh in an MX NLP.
+    # This NLP is solved once per case (warm-started, ~5 iterations), so its build time matters
+    # more than its evaluation speed: mapped, N = 200 builds in 0.12 s instead of 0.71 s fully
+    # expanded, and solves in 0.15 s instead of 0.11 s (paper case 3, same J to all digits).
     n = 2 * N + 1
-    x = ca.SX.sym("x", 10 * n)
-    p = ca.SX.sym("p", N_PARAMS + 9)
-    In = ca.reshape(p[0:9], 3, 3)
-    Hn = p[9:12]
-    q0, W0 = p[12:16], p[16:19]
-    qTs, WT = p[19:23], p[23:26]
-    Inv = ca.reshape(p[26:35], 3, 3)
-    S = ca.reshape(x[: 7 * n], 7, n)
-    U = ca.reshape(x[7 * n:], 3, n)
     h = 1.0 / N
+    sa, sm, sb = (ca.SX.sym(name, 7) for name in ("sa", "sm", "sb"))
+    ua, um, ub = (ca.SX.sym(name, 3) for name in ("ua", "um", "ub"))
+    ps = ca.SX.sym("p", N_PARAMS + 9)
+    In = ca.reshape(ps[0:9], 3, 3)
+    Hn = ps[9:12]
+    Inv = ca.reshape(ps[26:35], 3, 3)
 
     def f(s, u):
         q, W = s[0:4], s[4:7]
         return ca.vertcat(0.5 * _qmul(q, ca.vertcat(W, 0)),
                           ca.mtimes(Inv, u - ca.cross(W, ca.mtimes(In, W) + Hn)))
 
-    g = [S[0:4, 0] - q0, S[4:7, 0] - W0]
-    J = 0
-    F = [f(S[:, i], U[:, i]) for i in range(n)]
-    for k in range(N):
-        a, m, b = 2 * k, 2 * k + 1, 2 * k + 2
-        g.append(S[:, m] - 0.5 * (S[:, a] + S[:, b]) - h / 8.0 * (F[a] - F[b]))
-        g.append(S[:, b] - S[:, a] - h / 6.0 * (F[a] + 4 * F[m] + F[b]))
-        J = J + h / 6.0 * (ca.dot(U[:, a], U[:, a]) + 4 * ca.dot(U[:, m], U[:, m])
-                           + ca.dot(U[:, b], U[:, b]))
+    Fa, Fm, Fb = f(sa, ua), f(sm, um), f(sb, ub)
+    segment = ca.Function("hs_segment", [sa, sm, sb, ua, um, ub, ps], [
+        ca.vertcat(sm - 0.5 * (sa + sb) - h / 8.0 * (Fa - Fb),
+                   sb - sa - h / 6.0 * (Fa + 4 * Fm + Fb)),
+        h / 6.0 * (ca.dot(ua, ua) + 4 * ca.dot(um, um) + ca.dot(ub, ub)),
+    ])
+
+    x = ca.MX.sym("x", 10 * n)
+    p = ca.MX.sym("p", N_PARAMS + 9)
+    S = ca.reshape(x[: 7 * n], 7, n)
+    U = ca.reshape(x[7 * n:], 3, n)
+    a, m, b = list(range(0, 2 * N, 2)), list(range(1, 2 * N, 2)), list(range(2, 2 * N + 1, 2))
+    defects, costs = segment.map(N, "serial")(S[:, a], S[:, m], S[:, b], U[:, a], U[:, m],
+                                              U[:, b], ca.repmat(p, 1, N))
+    q0, W0 = p[12:16], p[16:19]
+    qTs, WT = p[19:23], p[23:26]
     rel = _qmul(ca.vertcat(-qTs[0:3], qTs[3]), S[0:4, -1])
-    g += [rel[0:3], S[4:7, -1] - WT]
-    g = ca.vertcat(*g)
-    lbg = np.zeros(g.shape[0] + 1)
-    ubg = np.zeros(g.shape[0] + 1)
-    ubg[-1] = np.inf
-    g = ca.vertcat(g, rel[3])
-    solver = ca.nlpsol(f"hs_N{N}", "ipopt", {"x": x, "p": p, "f": J, "g": g},
+    g = ca.vertcat(S[0:4, 0] - q0, S[4:7, 0] - W0, ca.vec(defects), rel[0:3],
+                   S[4:7, -1] - WT, rel[3])
+    lbg = np.zeros(g.shape[0])
+    ubg = np.zeros(g.shape[0])
+    ubg[-1] = np.inf  # scalar part of qTs^-1 q(T) >= 0 selects the sign
+    solver = ca.nlpsol(f"hs_N{N}", "ipopt", {"x": x, "p": p, "f": ca.sum2(costs), "g": g},
                        {"print_time": False, "ipopt": dict(ipopt_options)})
     return HSTranscription(N, solver, lbg, ubg)
 

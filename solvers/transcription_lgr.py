@@ -169,7 +169,7 @@ class LGRTranscription:
         return float(np.sum(w * np.sum(U * U, axis=0)))
 
 
-def _build(N: int, degree: int, ipopt_options: dict) -> LGRTranscription:
+def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LGRTranscription:
     d = int(degree)
     tau = np.array(ca.collocation_points(d, "radau"), dtype=float)
     pts = np.concatenate([[0.0], tau])
@@ -193,61 +193,67 @@ def _build(N: int, degree: int, ipopt_options: dict) -> LGRTranscription:
 
     n_nodes = N * d + 1
     n_ctrl = N * d
-    x = ca.SX.sym("x", 7 * n_nodes + 3 * n_ctrl)
-    p = ca.SX.sym("p", N_PARAMS)
-    In = ca.reshape(p[0:9], 3, 3)  # symmetric, order irrelevant
-    Hn = p[9:12]
-    q0, W0 = p[12:16], p[16:19]
-    qTs, WT = p[19:23], p[23:26]
+    h = 1.0 / N
+    # One interval's collocation defects and cost, written once as an SX function.
+    Sk = ca.SX.sym("Sk", 7, d + 1)
+    Uk = ca.SX.sym("Uk", 3, d)
+    ps = ca.SX.sym("p", N_PARAMS)
+    In_s, Hn_s = ca.reshape(ps[0:9], 3, 3), ps[9:12]  # In symmetric, order irrelevant
+    deriv = ca.mtimes(Sk, ca.DM(C)) / h
+    defects, Jk = [], 0
+    for r in range(d):
+        q, W, u = Sk[0:4, r + 1], Sk[4:7, r + 1], Uk[:, r]
+        defects.append(deriv[0:4, r] - 0.5 * _qmul(q, ca.vertcat(W, 0)))
+        defects.append(ca.mtimes(In_s, deriv[4:7, r]) + ca.cross(W, ca.mtimes(In_s, W) + Hn_s)
+                       - u)
+        Jk = Jk + h * B[r] * ca.dot(u, u)
+    interval = ca.Function("lgr_interval", [Sk, Uk, ps], [ca.vertcat(*defects), Jk])
+
+    # Fully expanded SX for the meshes the global search solves many times (fast evaluation);
+    # the interval function mapped in MX for refinement meshes, solved once warm-started in a
+    # few iterations, where the ~5x faster build wins (N = 40: 0.1 s instead of 0.5 s).
+    sym = ca.MX if mapped else ca.SX
+    x = sym.sym("x", 7 * n_nodes + 3 * n_ctrl)
+    p = sym.sym("p", N_PARAMS)
     S = ca.reshape(x[: 7 * n_nodes], 7, n_nodes)
     U = ca.reshape(x[7 * n_nodes:], 3, n_ctrl)
-    h = 1.0 / N
-
-    g, lbg, ubg = [], [], []
-
-    def eq(expr):
-        g.append(expr)
-        lbg.extend([0.0] * expr.shape[0])
-        ubg.extend([0.0] * expr.shape[0])
-
-    eq(S[0:4, 0] - q0)
-    eq(S[4:7, 0] - W0)
-    J = 0
-    for k in range(N):
-        Sk = S[:, k * d: k * d + d + 1]
-        for r in range(d):
-            col = k * d + r + 1
-            deriv = ca.mtimes(Sk, ca.DM(C[:, r])) / h
-            q, W = S[0:4, col], S[4:7, col]
-            u = U[:, k * d + r]
-            eq(deriv[0:4] - 0.5 * _qmul(q, ca.vertcat(W, 0)))
-            eq(ca.mtimes(In, deriv[4:7]) + ca.cross(W, ca.mtimes(In, W) + Hn) - u)
-            J = J + h * B[r] * ca.dot(u, u)
+    blocks = ca.horzcat(*[S[:, k * d: k * d + d + 1] for k in range(N)])
+    if mapped:
+        all_defects, costs = interval.map(N, "serial")(blocks, U, ca.repmat(p, 1, N))
+    else:
+        outs = [interval(S[:, k * d: k * d + d + 1], U[:, k * d: k * d + d], p)
+                for k in range(N)]
+        all_defects = ca.horzcat(*[o[0] for o in outs])
+        costs = ca.horzcat(*[o[1] for o in outs])
+    q0, W0 = p[12:16], p[16:19]
+    qTs, WT = p[19:23], p[23:26]
     qf, Wf = S[0:4, -1], S[4:7, -1]
     rel = _qmul(ca.vertcat(-qTs[0:3], qTs[3]), qf)
-    eq(rel[0:3])
-    eq(Wf - WT)
-    g.append(rel[3])
-    lbg.append(0.0)
-    ubg.append(ca.inf)
+    g = ca.vertcat(S[0:4, 0] - q0, S[4:7, 0] - W0, ca.vec(all_defects), rel[0:3], Wf - WT,
+                   rel[3])
+    lbg = np.zeros(g.shape[0])
+    ubg = np.zeros(g.shape[0])
+    ubg[-1] = ca.inf  # scalar part of qTs^-1 q(T) >= 0 selects the sign
 
-    nlp = {"x": x, "p": p, "f": J, "g": ca.vertcat(*g)}
+    nlp = {"x": x, "p": p, "f": ca.sum2(costs), "g": g}
     opts = {"print_time": False, "ipopt": dict(ipopt_options)}
-    solver = ca.nlpsol(f"lgr_N{N}_d{d}", "ipopt", nlp, opts)
-    return LGRTranscription(N, d, solver, tau, B, np.array(lbg), np.array(ubg),
-                            dict(ipopt_options))
+    solver = ca.nlpsol(f"lgr_N{N}_d{d}{'_mapped' if mapped else ''}", "ipopt", nlp, opts)
+    return LGRTranscription(N, d, solver, tau, B, lbg, ubg, dict(ipopt_options))
 
 
 _CACHE: dict = {}
 
 
-def get_lgr(N: int, degree: int, ipopt_options: dict) -> LGRTranscription:
+def get_lgr(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LGRTranscription:
     """The LGR NLP for ``(N, degree, ipopt_options)``, built on first use and cached in-process.
+
+    ``mapped=True`` builds the same NLP as one interval function mapped over the mesh (faster
+    to build, slower to evaluate: for meshes solved once, such as refinement meshes).
 
     The cache is an explicit, private dict keyed by the mesh and the (hashable) IPOPT options;
     it holds only compiled NLP structure, never case data.
     """
-    key = (int(N), int(degree), tuple(sorted(ipopt_options.items())))
+    key = (int(N), int(degree), tuple(sorted(ipopt_options.items())), bool(mapped))
     if key not in _CACHE:
-        _CACHE[key] = _build(int(N), int(degree), ipopt_options)
+        _CACHE[key] = _build(int(N), int(degree), ipopt_options, bool(mapped))
     return _CACHE[key]
