@@ -88,8 +88,11 @@ def _curvature_audit(case) -> dict:
             "J_cubic": audit["J_cubic_total"], "J_natural_spline": audit["J_spline_total"]}
 
 
-def run_case(case, options: RunOptions) -> dict:
+def run_case(case, options: RunOptions, simulations=None) -> dict:
     """Simulate every law on ``case`` and, unless disabled, solve the optimum and the gaps.
+
+    ``simulations`` (``{law: SimulationResult}`` with histories) replaces the per-case
+    simulations, e.g. by results of the batched simulator in a sweep.
 
     Returns a dict with the JSON entry (``"entry"``), the simulation results (``"laws"``) and
     the optimum result objects (``"optimum"``, ``"matched"``) for the CSV writers.
@@ -97,7 +100,10 @@ def run_case(case, options: RunOptions) -> dict:
     for name in options.laws:
         get_law(name)  # unknown names fail before any work is done
     started = time.perf_counter()
-    sims = {name: simulate(case, name, options.simulation) for name in options.laws}
+    if simulations is None:
+        sims = {name: simulate(case, name, options.simulation) for name in options.laws}
+    else:
+        sims = {name: simulations[name] for name in options.laws}
     entry = {
         "name": case.name,
         "case_sha256": case.sha256,

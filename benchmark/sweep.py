@@ -112,24 +112,25 @@ def simulator_id() -> dict:
             "terminal_resolution": getattr(batch, "DEFAULT_TERMINAL_RESOLUTION", None)}
 
 
-def simulate_laws(cases, law, options):
+def simulate_laws(cases, law, options, histories=False):
     """Simulate ``law`` on every case: the one switch between batch and per-case simulation.
 
     Uses ``solvers.batch.simulate_batch`` (all cases at once) when it is installed, else
     :func:`solvers.simulate.simulate` per case; never a mix, so a case's numbers do not depend
     on how the sweep was chunked. Returns a list with a
     :class:`~solvers.simulate.SimulationResult` or the exception raised, per case (an
-    exception in one case must not cost the others their results).
+    exception in one case must not cost the others their results). ``histories=True`` keeps
+    the time histories (the optimum's warm starts need them).
     """
     cases = list(cases)
     batch = _batch_simulator()
     if batch is not None:
         try:
-            return list(batch(cases, law, options))
+            return list(batch(cases, law, options, histories=histories))
         except Exception as exc:  # noqa: BLE001 - isolate the failing case: one at a time
             if len(cases) == 1:
                 return [exc]
-        run_one = (lambda case: batch([case], law, options)[0])
+        run_one = (lambda case: batch([case], law, options, histories=histories)[0])
     else:
         from solvers.simulate import simulate
 
@@ -203,10 +204,17 @@ def evaluate_task(items, options, attempt=0, crash=None):
         return json_safe(outcomes)
     from .run import run_case
 
-    for index, case in items:
+    cases = [case for _, case in items]
+    sims = {law: simulate_laws(cases, law, options.simulation, histories=True)
+            for law in options.laws}
+    for j, (index, case) in enumerate(items):
         started = time.perf_counter()
         try:
-            entry = run_case(case, options)["entry"]
+            for law in options.laws:
+                if isinstance(sims[law][j], BaseException):
+                    raise sims[law][j]
+            entry = run_case(case, options,
+                             simulations={law: sims[law][j] for law in options.laws})["entry"]
         except Exception as exc:  # noqa: BLE001 - a row, the sweep goes on
             outcomes.append({"index": index, "status": "error", "message": _error_text(exc),
                              "laws": {}, "optimum": None,
@@ -406,8 +414,7 @@ def options_hash(options) -> str:
     from solvers import __version__
 
     spec = {"run": options.as_dict(), "version": __version__}
-    if options.optimum is None:  # with the optimum on, run_case simulates with simulate()
-        spec["simulator"] = simulator_id()
+    spec["simulator"] = simulator_id()
     return hashlib.sha256(json.dumps(json_safe(spec), sort_keys=True).encode()).hexdigest()
 
 
