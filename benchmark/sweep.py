@@ -623,7 +623,10 @@ def _lock(out):
 
     handle = open(out / ".lock", "a")
     try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        # a POSIX record lock belongs to this process only: forked workers (which may outlive
+        # a broken pool for a moment) do not inherit it, unlike an flock, so it is released
+        # when this sweep ends
+        fcntl.lockf(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         handle.close()
         raise InputError(f"another sweep is writing to {out}", field="--out") from None

@@ -320,3 +320,23 @@ def test_reference_simulator_fallback_matches_simulate(tmp_path, monkeypatch):
     assert summary["simulator"] == {"simulator": "solvers.simulate.simulate"}
     (row,) = read_results_csv(tmp_path / "results.csv")
     assert float(row["J_M"]) == simulate(spec.cases[0].case, "lagrange").J_M
+
+
+def test_a_second_sweep_on_the_same_directory_is_refused(small_spec, tmp_path):
+    """Another process holding DIR/.lock: the sweep is refused with an input error."""
+    from benchmark.errors import InputError
+
+    tmp_path.mkdir(exist_ok=True)
+    holder = subprocess.Popen(
+        [sys.executable, "-c",
+         "import fcntl, sys, time; h = open(sys.argv[1], 'a'); "
+         "fcntl.lockf(h, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(30)",
+         str(tmp_path / ".lock")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(InputError, match="another sweep"):
+            run_sweep(load_spec(small_spec), tmp_path, executor=LocalExecutor(1),
+                      progress=False)
+    finally:
+        holder.kill()
+        holder.wait()
