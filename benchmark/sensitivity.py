@@ -128,7 +128,7 @@ def run_study(base, param, values, options, draws=5, progress=None):
     ``options`` is a :class:`benchmark.run.RunOptions`; its simulation seed is the first seed
     of the Monte Carlo draws for ``noise_arcsec``.
     """
-    from .run import RunOptions, run_case
+    from .run import run_case
 
     if param not in PARAMS:
         raise InputError(f"unknown parameter {param!r}; valid: {', '.join(PARAMS)}",

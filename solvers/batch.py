@@ -49,19 +49,16 @@ import time
 import numpy as np
 
 from .attitude import (
-    accel_from_rotvec,
     eigen_angle,
     quat_from_rotvec,
     quat_multiply,
     quat_normalize,
-    rate_from_rotvec,
     relative_rotvec,
     rotvec_rate_from_rate,
 )
 from .laws import get_law
 from .laws import lagrange as _lagrange
 from .laws import osculating as _osculating
-from .polynomials import hermite_basis
 from .simulate import ARCSEC, SimulationOptions, SimulationResult
 
 __all__ = ["simulate_batch", "DEFAULT_STEPS_PER_INTERVAL"]
@@ -108,24 +105,6 @@ def _quat_rate(q, w):
     qv, qw = q[..., :3], q[..., 3:]
     vec = qw * w + _cross(qv, w)
     return 0.5 * np.concatenate([vec, -np.einsum("...i,...i->...", qv, w)[..., None]], axis=-1)
-
-
-def frozen_cubic_command(s, span, w_s, phi_T, phi_T_dot, inertia, bias):
-    """Vectorised open-loop end of the osculating law (``OsculatingLaw.command`` once frozen).
-
-    The Hermite cubic of the rotation vector relative to the attitude at the switch time leaves
-    with ``phi = 0``, ``phi' = w_s`` (``J_r(0) = I``) and arrives after ``span`` seconds at
-    ``phi_T`` with rate ``phi_T_dot``; returns ``(torque, w_hat, w_hat_dot)`` at local time(s)
-    ``s`` (shape ``(...)``), with control values of shape ``(..., 3)``.
-    """
-    value, first, second = hermite_basis(s, span)
-    phi = w_s * value[1][..., None] + phi_T * value[2][..., None] + phi_T_dot * value[3][..., None]
-    phi_d = w_s * first[1][..., None] + phi_T * first[2][..., None] + phi_T_dot * first[3][..., None]
-    phi_dd = (w_s * second[1][..., None] + phi_T * second[2][..., None]
-              + phi_T_dot * second[3][..., None])
-    w_hat = rate_from_rotvec(phi, phi_d)
-    w_hat_dot = accel_from_rotvec(phi, phi_d, phi_dd)
-    return torque_batched(inertia, bias, w_hat, w_hat_dot), w_hat, w_hat_dot
 
 
 def coast_batched(q, w, inertia, inertia_inv, bias, duration, n_steps):
@@ -325,7 +304,7 @@ def _run_group(cases, law_name, options, steps_per_interval, terminal_resolution
             if t_k >= T - margin - 1e-12:
                 phi_T_dot = rotvec_rate_from_rate(phi_T, b.wT)
                 frozen = (t_k, (w[:, None, :], phi_T[:, None, :], phi_T_dot[:, None, :]))
-                torque_s, wdes_s, wddes_s = frozen_cubic_command(
+                torque_s, wdes_s, wddes_s = _osculating.frozen_cubic_command(
                     s[None, :], T - t_k, *frozen[1], b.I[:, None], b.h[:, None])
                 torque_s = np.where(alive[:, None, None], torque_s, 0.0)
 

@@ -29,18 +29,26 @@ _COAST_RTOL = 1e-13
 _COAST_ATOL = 1e-15
 
 
+def _matvec(matrix, vector):
+    # (..., 3, 3) @ (..., 3) with broadcasting: one inertia for all rows, or one per case
+    return np.einsum("...ij,...j->...i", np.asarray(matrix, dtype=float), vector)
+
+
 def angular_acceleration(inertia, inertia_inv, bias, omega, torque):
-    """``omega_dot = I^-1 (M - omega x (I omega + h))`` (Eq 53 solved for omega_dot)."""
+    """``omega_dot = I^-1 (M - omega x (I omega + h))`` (Eq 53 solved for omega_dot).
+
+    Inertia (3, 3) or per case (..., 3, 3); rates, bias and torque (..., 3); broadcasting.
+    """
     omega = np.asarray(omega, dtype=float)
-    momentum = omega @ np.asarray(inertia).T + bias
-    return (torque - np.cross(omega, momentum)) @ np.asarray(inertia_inv).T
+    momentum = _matvec(inertia, omega) + bias
+    return _matvec(inertia_inv, torque - np.cross(omega, momentum))
 
 
 def torque_for(inertia, bias, omega, omega_dot):
-    """Torque that produces ``omega_dot`` at rate ``omega`` (Eq 53 / Eq 59)."""
+    """Torque that produces ``omega_dot`` at rate ``omega`` (Eq 53 / Eq 59), broadcasting as
+    :func:`angular_acceleration`."""
     omega = np.asarray(omega, dtype=float)
-    inertia = np.asarray(inertia)
-    return omega_dot @ inertia.T + np.cross(omega, omega @ inertia.T + bias)
+    return _matvec(inertia, omega_dot) + np.cross(omega, _matvec(inertia, omega) + bias)
 
 
 def quat_derivative(q, omega):

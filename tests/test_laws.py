@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from solvers.attitude import eigen_angle, quat_from_rotvec, relative_rotvec
+from solvers.attitude import quat_from_rotvec, relative_rotvec
 from solvers.case import Case
 from solvers.laws import LawDiverged, get_law
 from solvers.laws.lagrange import LagrangeLaw
-from solvers.simulate import SimulationOptions, simulate
+from solvers.simulate import simulate
 
 I_SPH = 1000.0
 AXIS = np.array([1.0, 2.0, 2.0]) / 3.0

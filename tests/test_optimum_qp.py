@@ -6,7 +6,6 @@ case 3, 26 vs 62 iterations to J = 6267.76. It never finds the global optimum (3
 5943.30, reached from guesses that wind the other way): the QP only knows the principal branch.
 """
 
-import numpy as np
 import pytest
 
 from benchmark.casefile import load_case, resolve_case

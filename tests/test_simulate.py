@@ -3,7 +3,6 @@
 import numpy as np
 
 from solvers.attitude import eigen_angle
-from solvers.case import Case
 from solvers.dynamics import propagate_torque_free
 from solvers.simulate import SimulationOptions, simulate
 

@@ -93,10 +93,7 @@ def lagrange_command(s, remaining, dt, plan, inertia, bias):
     )
     w_hat = rate_from_rotvec(phi, phi_d)
     w_hat_dot = accel_from_rotvec(phi, phi_d, phi_dd)
-    inertia = np.asarray(inertia)
-    momentum = np.einsum("...ij,...j->...i", inertia, w_hat) + bias
-    torque = np.einsum("...ij,...j->...i", inertia, w_hat_dot) + np.cross(w_hat, momentum)
-    return torque, w_hat, w_hat_dot, phi
+    return torque_for(inertia, bias, w_hat, w_hat_dot), w_hat, w_hat_dot, phi
 
 
 class LagrangeLaw(SlewLaw):

@@ -34,7 +34,7 @@ from ..dynamics import torque_for
 from ..polynomials import hermite_basis
 from . import LawDiverged, SlewLaw
 
-__all__ = ["OsculatingLaw", "osculating_acceleration"]
+__all__ = ["OsculatingLaw", "osculating_acceleration", "frozen_cubic_command"]
 
 DIVERGENCE_ANGLE = 2 * np.pi - 0.05
 
@@ -54,6 +54,37 @@ def osculating_acceleration(phi_T, w, wT, remaining):
     phi_T_dot = rotvec_rate_from_rate(phi_T, wT)
     tau = np.asarray(remaining, dtype=float)[..., None]
     return 2.0 * (3.0 * phi_T - (2.0 * np.asarray(w) + phi_T_dot) * tau) / tau**2
+
+
+def frozen_cubic_command(s, span, w_s, phi_T, phi_T_dot, inertia, bias):
+    """Open-loop end of the law: feedforward along the last osculating cubic, vectorised.
+
+    The Hermite cubic of the rotation vector relative to the attitude at the switch time
+    leaves with ``phi = 0``, ``phi' = w_s`` (``J_r(0) = I``) and arrives ``span`` seconds later
+    at ``phi_T`` with rate ``phi_T_dot``.
+
+    Parameters
+    ----------
+    s : array_like, shape (...)
+        Time since the switch (s).
+    span : array_like
+        ``T - t_switch`` (s).
+    w_s, phi_T, phi_T_dot : array_like, shape (..., 3)
+        Body rate at the switch (rad/s), target rotation vector (rad) and its rate (rad/s).
+    inertia : (3, 3) or (..., 3, 3); bias : (..., 3)
+
+    Returns
+    -------
+    torque, w_hat, w_hat_dot : ndarray, shape (..., 3)
+    """
+    value, first, second = hermite_basis(s, span)
+    phi = w_s * value[1][..., None] + phi_T * value[2][..., None] + phi_T_dot * value[3][..., None]
+    phi_d = w_s * first[1][..., None] + phi_T * first[2][..., None] + phi_T_dot * first[3][..., None]
+    phi_dd = (w_s * second[1][..., None] + phi_T * second[2][..., None]
+              + phi_T_dot * second[3][..., None])
+    w_hat = rate_from_rotvec(phi, phi_d)
+    w_hat_dot = accel_from_rotvec(phi, phi_d, phi_dd)
+    return torque_for(inertia, bias, w_hat, w_hat_dot), w_hat, w_hat_dot
 
 
 class OsculatingLaw(SlewLaw):
@@ -110,12 +141,5 @@ class OsculatingLaw(SlewLaw):
             w_dot = osculating_acceleration(phi_T, w, case.wT, case.duration - np.asarray(t))
             return torque_for(case.inertia, case.momentum_bias, w, w_dot), None, None
         t_switch, _, (w_s, phi_T, phi_T_dot) = self._frozen
-        value, first, second = hermite_basis(np.asarray(t) - t_switch, case.duration - t_switch)
-        # phi(0) = 0 and phi'(0) = w_s (J_r(0) = I)
-        phi = w_s * value[1][..., None] + phi_T * value[2][..., None] + phi_T_dot * value[3][..., None]
-        phi_d = w_s * first[1][..., None] + phi_T * first[2][..., None] + phi_T_dot * first[3][..., None]
-        phi_dd = (w_s * second[1][..., None] + phi_T * second[2][..., None]
-                  + phi_T_dot * second[3][..., None])
-        w_hat = rate_from_rotvec(phi, phi_d)
-        w_hat_dot = accel_from_rotvec(phi, phi_d, phi_dd)
-        return torque_for(case.inertia, case.momentum_bias, w_hat, w_hat_dot), w_hat, w_hat_dot
+        return frozen_cubic_command(np.asarray(t) - t_switch, case.duration - t_switch, w_s,
+                                    phi_T, phi_T_dot, case.inertia, case.momentum_bias)
