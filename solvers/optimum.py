@@ -381,6 +381,31 @@ def _hermite_simpson(case, tr, x, p, options):
 # ---------------------------------------------------------------------------------------------
 # The global search
 # ---------------------------------------------------------------------------------------------
+def distinct_local_optima(solutions, distinct_tol):
+    """Group converged starts ``[(record, x)]`` into distinct local optima, cheapest first.
+
+    Two starts reached the same optimum when they end on the same target sign and their costs
+    agree to ``distinct_tol`` relative; the later ones are listed in its ``also_from``.
+    """
+    local = []
+    for rec, _ in sorted(solutions, key=lambda s: s[0]["J"]):
+        for opt in local:
+            if opt["sign"] == rec["sign"] and abs(opt["J"] - rec["J"]) <= distinct_tol * abs(opt["J"]):
+                opt["also_from"].append(rec["guess"])
+                break
+        else:
+            local.append(dict(J=rec["J"], sign=rec["sign"], guess=rec["guess"], status=rec["status"],
+                              iterations=rec["iterations"], also_from=[]))
+    return local
+
+
+def failed_search(records, iterations, seconds, options) -> "OptimumResult":
+    """The result when no start converged (a result, not an exception; J is nan)."""
+    msg = "no start converged: " + "; ".join(f"{r['guess']}: {r['status']}" for r in records)
+    return OptimumResult("failed", msg, float("nan"), None, 0, iterations, seconds, [], {}, None,
+                         options.as_dict(), {}, records, {})
+
+
 def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts=None,
                   terminal=None) -> OptimumResult:
     """Certified minimum-torque optimum of ``case`` (see the module docstring).
@@ -453,22 +478,10 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
         if r["success"]:
             solutions.append((rec, r["x"]))
 
-    # distinct local optima
-    local = []
-    for rec, _ in sorted(solutions, key=lambda s: s[0]["J"]):
-        for opt in local:
-            if opt["sign"] == rec["sign"] and abs(opt["J"] - rec["J"]) <= options.distinct_tol * abs(opt["J"]):
-                opt["also_from"].append(rec["guess"])
-                break
-        else:
-            local.append(dict(J=rec["J"], sign=rec["sign"], guess=rec["guess"], status=rec["status"],
-                              iterations=rec["iterations"], also_from=[]))
+    local = distinct_local_optima(solutions, options.distinct_tol)
     iterations = int(sum(max(r["iterations"], 0) for r in records))
     if not solutions:
-        msg = "no start converged: " + "; ".join(f"{r['guess']}: {r['status']}" for r in records)
-        return OptimumResult("failed", msg, float("nan"), None, 0, iterations,
-                             time.perf_counter() - t_start, local, {}, None, options.as_dict(),
-                             {}, records, {})
+        return failed_search(records, iterations, time.perf_counter() - t_start, options)
 
     best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
     sign = best_rec["sign"]

@@ -36,6 +36,8 @@ from .optimum import (
     _continuous_sign,
     _resimulate,
     _trajectory_to_lgr,
+    distinct_local_optima,
+    failed_search,
     initial_guesses,
     mesh_error_estimate,
 )
@@ -246,21 +248,10 @@ def solve_optimum_baseline(case: Case, options: OptimumOptions | None = None, wa
         if r["success"]:
             solutions.append((rec, r["x"]))
 
-    local = []
-    for rec, _ in sorted(solutions, key=lambda s: s[0]["J"]):
-        for opt in local:
-            if opt["sign"] == rec["sign"] and abs(opt["J"] - rec["J"]) <= options.distinct_tol * abs(opt["J"]):
-                opt["also_from"].append(rec["guess"])
-                break
-        else:
-            local.append(dict(J=rec["J"], sign=rec["sign"], guess=rec["guess"], status=rec["status"],
-                              iterations=rec["iterations"], also_from=[]))
+    local = distinct_local_optima(solutions, options.distinct_tol)
     iterations = int(sum(max(r["iterations"], 0) for r in records))
     if not solutions:
-        msg = "no start converged: " + "; ".join(f"{r['guess']}: {r['status']}" for r in records)
-        return OptimumResult("failed", msg, float("nan"), None, 0, iterations,
-                             time.perf_counter() - t_start, local, {}, None, options.as_dict(),
-                             {}, records, {})
+        return failed_search(records, iterations, time.perf_counter() - t_start, options)
 
     best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
     sign = best_rec["sign"]
