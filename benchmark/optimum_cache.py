@@ -1,6 +1,7 @@
 """On-disk cache of solved optima, keyed by everything that determines the answer.
 
-The key is the SHA-256 of: the case hash, the optimal solver's options, the code version, the
+The key is the SHA-256 of: the case hash, the optimal solver's options, the code version (the
+release number and a digest of the solver's source files and CasADi version), the
 terminal-state override (for matched gaps) and a digest of the warm-start trajectories. An entry
 stores its own checksum; an entry that does not parse, or whose checksum or key does not match,
 is treated as absent and recomputed, never trusted. Entries are written atomically.
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -46,11 +48,31 @@ def _digest_arrays(trajectories) -> str:
     return h.hexdigest()
 
 
+# The modules whose source determines a solved optimum. Their content, not only the release
+# number, is part of the key, so a change to the solver between releases cannot serve a stale
+# optimum from the cache.
+_SOLVER_MODULES = ("optimum", "transcription_lgr", "transcription_hs", "dynamics", "attitude",
+                   "case", "convex")
+
+
+@lru_cache(maxsize=1)
+def solver_code_digest() -> str:
+    """SHA-256 of the solver's source files and the CasADi version."""
+    import casadi
+
+    root = Path(__file__).resolve().parent.parent / "solvers"
+    h = hashlib.sha256(casadi.__version__.encode())
+    for name in _SOLVER_MODULES:
+        h.update((root / f"{name}.py").read_bytes())
+    return h.hexdigest()
+
+
 def cache_key(case, options, terminal=None, warm_starts=None) -> str:
     spec = {
         "case": case.sha256,
         "options": options.as_dict(),
         "version": __version__,
+        "solver_code": solver_code_digest(),
         "terminal": None if terminal is None else [np.asarray(x, float).round(12).tolist()
                                                     for x in terminal],
         "warm_starts": _digest_arrays(warm_starts),

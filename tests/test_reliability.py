@@ -530,3 +530,13 @@ def test_atomic_write_replaces_content_and_json_is_strict(tmp_path):
     bio.write_json(target, {"x": 1.5})
     assert _load_json(target) == {"x": 1.5}
     assert _listing(target.parent) == ["b.json"]
+
+
+def test_cache_key_changes_with_the_solver_source(sphere_case, monkeypatch):
+    """A change to the solver's code between releases must not serve a stale optimum."""
+    from benchmark import optimum_cache
+    from solvers.optimum import OptimumOptions
+
+    before = optimum_cache.cache_key(sphere_case, OptimumOptions())
+    monkeypatch.setattr(optimum_cache, "solver_code_digest", lambda: "0" * 64)
+    assert optimum_cache.cache_key(sphere_case, OptimumOptions()) != before
