@@ -356,6 +356,24 @@ def _resimulate(case, tr, x, qT_target, wT_target):
     }
 
 
+def certify_resimulation(case, tr, x, qT, wT, J, options, problems):
+    """Re-integrate the optimal torque (:func:`_resimulate`) and append to ``problems`` every
+    check that fails (J to ``resim_tol``, terminal attitude and rate); returns the figures."""
+    try:
+        resim = _resimulate(case, tr, x, qT, wT)
+    except Exception as exc:  # a failed check is a result
+        problems.append(f"re-integration failed: {exc}")
+        return {}
+    resim["rel_diff_J"] = abs(resim["J"] - J) / abs(J)
+    if resim["rel_diff_J"] > options.resim_tol:
+        problems.append(f"re-integrated J differs by {resim['rel_diff_J']:.2e}")
+    if resim["err_T_deg"] > options.terminal_tol_deg:
+        problems.append(f"re-integrated terminal attitude error {resim['err_T_deg']:.2e} deg")
+    if resim["rate_err_T_deg_s"] > options.rate_tol_deg_s:
+        problems.append(f"re-integrated terminal rate error {resim['rate_err_T_deg_s']:.2e} deg/s")
+    return resim
+
+
 def _hermite_simpson(case, tr, x, p, options):
     """Hermite-Simpson J on two meshes (N/2, N) warm-started from the LGR solution, and the
     Richardson extrapolation (16 J_N - J_{N/2}) / 15 (HS cost error ~ h^4)."""
@@ -517,18 +535,7 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
         problems.append("mesh refinement switched off")
 
     # 2. re-integration
-    try:
-        resim = _resimulate(case, tr, best_x, qT, wT)
-        resim["rel_diff_J"] = abs(resim["J"] - J_best) / abs(J_best)
-        if resim["rel_diff_J"] > options.resim_tol:
-            problems.append(f"re-integrated J differs by {resim['rel_diff_J']:.2e}")
-        if resim["err_T_deg"] > options.terminal_tol_deg:
-            problems.append(f"re-integrated terminal attitude error {resim['err_T_deg']:.2e} deg")
-        if resim["rate_err_T_deg_s"] > options.rate_tol_deg_s:
-            problems.append(f"re-integrated terminal rate error {resim['rate_err_T_deg_s']:.2e} deg/s")
-    except Exception as exc:
-        resim = {}
-        problems.append(f"re-integration failed: {exc}")
+    resim = certify_resimulation(case, tr, best_x, qT, wT, J_best, options, problems)
     S, _ = tr.unpack(best_x)
     cert["collocation_quat_norm_T"] = float(np.linalg.norm(S[0:4, -1]))
 

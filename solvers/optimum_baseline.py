@@ -34,42 +34,21 @@ from .optimum import (
     OptimumOptions,
     OptimumResult,
     _continuous_sign,
-    _resimulate,
     _trajectory_to_lgr,
+    certify_resimulation,
     distinct_local_optima,
     failed_search,
     initial_guesses,
     mesh_error_estimate,
 )
-from .transcription_lgr import LGRTranscription, _qmul, scaled_parameters
+from .transcription_lgr import LGRTranscription, _qmul, radau_data, scaled_parameters
 
 __all__ = ["solve_optimum_baseline"]
 
 
-def _radau_data(d):
-    tau = np.array(ca.collocation_points(d, "radau"), dtype=float)
-    pts = np.concatenate([[0.0], tau])
-    C = np.zeros((d + 1, d))
-    for j in range(d + 1):
-        coeffs = np.poly1d([1.0])
-        for m in range(d + 1):
-            if m != j:
-                coeffs *= np.poly1d([1.0, -pts[m]]) / (pts[j] - pts[m])
-        C[j, :] = np.polyder(coeffs)(tau)
-    B = np.zeros(d)
-    for r in range(d):
-        coeffs = np.poly1d([1.0])
-        for m in range(d):
-            if m != r:
-                coeffs *= np.poly1d([1.0, -tau[m]]) / (tau[r] - tau[m])
-        P = np.polyint(coeffs)
-        B[r] = P(1.0) - P(0.0)
-    return tau, C, B
-
-
 def _layout(N, d):
     """An LGR layout (node times, pack/unpack, evaluate) without a built solver."""
-    tau, C, B = _radau_data(d)
+    tau, C, B = radau_data(d)
     return LGRTranscription(N, d, None, tau, B, np.zeros(0), np.zeros(0), {}), C
 
 
@@ -285,18 +264,7 @@ def solve_optimum_baseline(case: Case, options: OptimumOptions | None = None, wa
     else:
         problems.append("mesh refinement switched off")
 
-    try:
-        resim = _resimulate(case, tr, best_x, qT, wT)
-        resim["rel_diff_J"] = abs(resim["J"] - J_best) / abs(J_best)
-        if resim["rel_diff_J"] > options.resim_tol:
-            problems.append(f"re-integrated J differs by {resim['rel_diff_J']:.2e}")
-        if resim["err_T_deg"] > options.terminal_tol_deg:
-            problems.append(f"re-integrated terminal attitude error {resim['err_T_deg']:.2e} deg")
-        if resim["rate_err_T_deg_s"] > options.rate_tol_deg_s:
-            problems.append(f"re-integrated terminal rate error {resim['rate_err_T_deg_s']:.2e} deg/s")
-    except Exception as exc:
-        resim = {}
-        problems.append(f"re-integration failed: {exc}")
+    resim = certify_resimulation(case, tr, best_x, qT, wT, J_best, options, problems)
     S, _ = tr.unpack(best_x)
     cert["collocation_quat_norm_T"] = float(np.linalg.norm(S[0:4, -1]))
 

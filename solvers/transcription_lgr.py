@@ -44,7 +44,8 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-__all__ = ["LGRTranscription", "get_lgr", "lagrange_basis_matrix", "scaled_parameters"]
+__all__ = ["LGRTranscription", "get_lgr", "lagrange_basis_matrix", "scaled_parameters",
+           "radau_data"]
 
 
 def lagrange_basis_matrix(nodes, x):
@@ -169,11 +170,12 @@ class LGRTranscription:
         return float(np.sum(w * np.sum(U * U, axis=0)))
 
 
-def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LGRTranscription:
-    d = int(degree)
+def radau_data(d: int):
+    """Radau IIA points ``tau`` (d,), state-derivative matrix ``C`` (d+1, d) with
+    ``C[j, r] = l_j'(tau_r)`` for the Lagrange basis on ``[0, tau...]``, and the quadrature
+    weights ``B`` (d,) on the collocation points, all on the unit interval."""
     tau = np.array(ca.collocation_points(d, "radau"), dtype=float)
     pts = np.concatenate([[0.0], tau])
-    # derivative matrix: C[j, r] = l_j'(tau_r) for the state basis on pts, r = 1..d
     C = np.zeros((d + 1, d))
     for j in range(d + 1):
         coeffs = np.poly1d([1.0])
@@ -181,7 +183,6 @@ def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LG
             if m != j:
                 coeffs *= np.poly1d([1.0, -pts[m]]) / (pts[j] - pts[m])
         C[j, :] = np.polyder(coeffs)(tau)
-    # quadrature weights on the collocation points
     B = np.zeros(d)
     for r in range(d):
         coeffs = np.poly1d([1.0])
@@ -190,7 +191,12 @@ def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LG
                 coeffs *= np.poly1d([1.0, -tau[m]]) / (tau[r] - tau[m])
         P = np.polyint(coeffs)
         B[r] = P(1.0) - P(0.0)
+    return tau, C, B
 
+
+def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LGRTranscription:
+    d = int(degree)
+    tau, C, B = radau_data(d)
     n_nodes = N * d + 1
     n_ctrl = N * d
     h = 1.0 / N
