@@ -42,8 +42,8 @@ from .dynamics import angular_acceleration, quat_derivative, torque_for
 from .transcription_hs import get_hs
 from .transcription_lgr import get_lgr, lagrange_basis_matrix, scaled_parameters
 
-__all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "initial_guesses",
-           "mesh_error_estimate"]
+__all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "search_and_certify",
+           "initial_guesses", "mesh_error_estimate"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -374,19 +374,18 @@ def certify_resimulation(case, tr, x, qT, wT, J, options, problems):
     return resim
 
 
-def _hermite_simpson(case, tr, x, p, options):
+def _hermite_simpson(case, tr, x, p, options, backend):
     """Hermite-Simpson J on two meshes (N/2, N) warm-started from the LGR solution, and the
     Richardson extrapolation (16 J_N - J_{N/2}) / 15 (HS cost error ~ h^4)."""
     T = case.duration
     ic = float(np.trace(case.inertia) / 3.0)
     Iinv_n = np.linalg.inv(case.inertia / ic)
     ph = np.concatenate([p, Iinv_n.ravel()])
-    ipopt = options.ipopt_options()
     Js, info = [], []
     for Nh in (options.hs_intervals // 2, options.hs_intervals):
-        hs = get_hs(Nh, ipopt)
-        S, U = tr.evaluate(x, hs.times())
-        r = _solve_nlp(hs.solver, hs.pack(S, U), ph, hs.lbg, hs.ubg)
+        S, U = tr.evaluate(x, np.linspace(0.0, 1.0, 2 * Nh + 1))
+        x0 = np.concatenate([S.ravel(order="F"), U.ravel(order="F")])  # HSTranscription.pack
+        r = backend.solve_hs(Nh, ph, x0)
         info.append({"N": Nh, "status": r["status"], "iterations": r["iterations"],
                      "seconds": r["seconds"]})
         if not r["success"]:
@@ -394,6 +393,27 @@ def _hermite_simpson(case, tr, x, p, options):
         Js.append(r["f"] * ic**2 / T**3)
         info[-1]["J"] = Js[-1]
     return (16 * Js[1] - Js[0]) / 15.0, info
+
+
+class _BuiltOnce:
+    """How :func:`solve_optimum` builds and solves its NLPs: each mesh built once
+    (:mod:`solvers.transcription_lgr`, :mod:`solvers.transcription_hs`), the case data passed as
+    parameters per solve. :mod:`solvers.optimum_baseline` has the same three methods."""
+
+    def __init__(self, options):
+        self.ipopt = options.ipopt_options()
+        self.degree = options.degree
+
+    def layout(self, N, solved_once=False):
+        """The LGR transcription of N intervals; ``solved_once`` for refinement meshes."""
+        return get_lgr(N, self.degree, self.ipopt, mapped=solved_once)
+
+    def solve_lgr(self, tr, p, x0, kind):
+        return _solve_nlp(tr.solver, x0, p, tr.lbg, tr.ubg)
+
+    def solve_hs(self, N, ph, x0):
+        hs = get_hs(N, self.ipopt)
+        return _solve_nlp(hs.solver, x0, ph, hs.lbg, hs.ubg)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -447,6 +467,13 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
         Never raises for solver trouble: see ``status`` and ``message``.
     """
     options = options or OptimumOptions()
+    return search_and_certify(case, options, warm_starts, terminal, _BuiltOnce(options))
+
+
+def search_and_certify(case, options, warm_starts, terminal, backend) -> OptimumResult:
+    """The global search and certification of :func:`solve_optimum`, with the NLPs built and
+    solved by ``backend`` (``layout(N, solved_once)``, ``solve_lgr(tr, p, x0, kind)``,
+    ``solve_hs(N, p, x0)``): the one place both the solver and its benchmark baseline share."""
     t_start = time.perf_counter()
     qT, wT = (case.qT, case.wT) if terminal is None else terminal
     qT = np.asarray(qT, float) / np.linalg.norm(qT)
@@ -454,8 +481,7 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
     T = case.duration
     ic = float(np.trace(case.inertia) / 3.0)
     Jfac = ic**2 / T**3
-    ipopt = options.ipopt_options()
-    tr = get_lgr(options.mesh_intervals, options.degree, ipopt)
+    tr = backend.layout(options.mesh_intervals)
 
     def params(sign):
         return scaled_parameters(case.inertia, case.momentum_bias, T, case.q0, case.w0,
@@ -489,7 +515,7 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
             records.append(dict(guess=name, sign=sign, J=float("nan"), status=f"bad guess: {exc}",
                                 iterations=0, converged=False))
             continue
-        r = _solve_nlp(tr.solver, x0, params(sign), tr.lbg, tr.ubg)
+        r = backend.solve_lgr(tr, params(sign), x0, "search")
         rec = dict(guess=name, sign=int(sign), J=r["f"] * Jfac, status=r["status"],
                    iterations=r["iterations"], converged=r["success"], seconds=r["seconds"])
         records.append(rec)
@@ -512,10 +538,10 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
     J_best = best_rec["J"]
     if options.refine:
         for _ in range(options.max_refinements):
-            tr2 = get_lgr(2 * tr.N, options.degree, ipopt, mapped=True)
+            tr2 = backend.layout(2 * tr.N, solved_once=True)
             S, U = tr.evaluate(best_x, tr2.node_times())
             _, U = tr.evaluate(best_x, tr2.control_times())
-            r = _solve_nlp(tr2.solver, tr2.pack(S, U), p, tr2.lbg, tr2.ubg)
+            r = backend.solve_lgr(tr2, p, tr2.pack(S, U), "refine")
             iterations += max(r["iterations"], 0)
             cert["meshes"].append({"N": tr2.N, "J": r["f"] * Jfac, "status": r["status"],
                                    "iterations": r["iterations"]})
@@ -542,7 +568,7 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
     # 3. second transcription
     J2 = None
     if options.second_transcription:
-        J2, info = _hermite_simpson(case, tr, best_x, p, options)
+        J2, info = _hermite_simpson(case, tr, best_x, p, options, backend)
         cert["hermite_simpson"] = info
         if J2 is None:
             problems.append("Hermite-Simpson transcription did not converge")

@@ -12,10 +12,9 @@ and certification, but written the way a first implementation usually is:
   instead of NLP parameters, so nothing can be reused.
 
 It is kept correct on purpose (tests/test_batch.py checks it against :func:`solve_optimum` on
-the analytic sphere) so that the benchmark compares equal work. The decision vector has the
-same layout as the built NLPs, and the helpers that do not depend on the NLP construction
-(initial guesses, interpolation onto the mesh, re-integration of the optimal torque) are
-shared with :mod:`solvers.optimum`.
+the analytic sphere) so that the benchmark compares equal work: the search and certification
+are :func:`solvers.optimum.search_and_certify` itself, and this module only supplies the way
+each NLP is built and solved (the decision vector has the same layout as the built NLPs).
 
 Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rate in body axes;
 ``q_dot = 1/2 q (x) [omega, 0]``; ``I omega_dot + omega x (I omega + h) = M``; scaled variables
@@ -30,18 +29,8 @@ import casadi as ca
 import numpy as np
 
 from .case import Case
-from .optimum import (
-    OptimumOptions,
-    OptimumResult,
-    _continuous_sign,
-    _trajectory_to_lgr,
-    certify_resimulation,
-    distinct_local_optima,
-    failed_search,
-    initial_guesses,
-    mesh_error_estimate,
-)
-from .transcription_lgr import LGRTranscription, _qmul, radau_data, scaled_parameters
+from .optimum import OptimumOptions, OptimumResult, search_and_certify
+from .transcription_lgr import N_PARAMS, LGRTranscription, _qmul, radau_data
 
 __all__ = ["solve_optimum_baseline"]
 
@@ -166,6 +155,35 @@ def _solve_hs(N, p, Inv, x0, ipopt):
     return r
 
 
+class _OptiRebuilt:
+    """The straightforward backend of :func:`solvers.optimum.search_and_certify`: every solve
+    builds a new ``casadi.Opti`` problem (MX, constants) and records its timings."""
+
+    def __init__(self, options, record):
+        self.ipopt = options.ipopt_options()
+        self.degree = options.degree
+        self.record = record
+
+    def layout(self, N, solved_once=False):
+        return _layout(N, self.degree)[0]
+
+    def _log(self, kind, N, r):
+        self.record.append({"kind": kind, "N": N, "build_seconds": r["build_seconds"],
+                            "seconds": r["seconds"], "iterations": r["iterations"],
+                            "stats": r["stats"]})
+        return r
+
+    def solve_lgr(self, tr, p, x0, kind):
+        r, _ = _solve_lgr(tr.N, self.degree, p, x0, self.ipopt)
+        return self._log(kind, tr.N, r)
+
+    def solve_hs(self, N, ph, x0):
+        # ph = [LGR parameters, inverse scaled inertia (9)], as solvers.transcription_hs takes
+        inv = np.asarray(ph[N_PARAMS:N_PARAMS + 9], dtype=float).reshape(3, 3)
+        r = _solve_hs(N, ph[:N_PARAMS], inv, x0, self.ipopt)
+        return self._log("hermite_simpson", N, r)
+
+
 def solve_optimum_baseline(case: Case, options: OptimumOptions | None = None, warm_starts=None,
                            terminal=None, record=None) -> OptimumResult:
     """Same contract and result as :func:`solvers.optimum.solve_optimum`, built the slow way.
@@ -179,132 +197,5 @@ def solve_optimum_baseline(case: Case, options: OptimumOptions | None = None, wa
         "seconds", "iterations", "stats"}`` (``stats`` is ``Opti.stats()``).
     """
     options = options or OptimumOptions()
-    t_start = time.perf_counter()
-    qT, wT = (case.qT, case.wT) if terminal is None else terminal
-    qT = np.asarray(qT, float) / np.linalg.norm(qT)
-    wT = np.asarray(wT, float)
-    T = case.duration
-    ic = float(np.trace(case.inertia) / 3.0)
-    Jfac = ic**2 / T**3
-    ipopt = options.ipopt_options()
-    d = options.degree
-    record = [] if record is None else record
-
-    def params(sign):
-        return scaled_parameters(case.inertia, case.momentum_bias, T, case.q0, case.w0,
-                                 sign * qT, wT)[0]
-
-    def lgr(N, p, x0, kind):
-        r, lay = _solve_lgr(N, d, p, x0, ipopt)
-        record.append({"kind": kind, "N": N, "build_seconds": r["build_seconds"],
-                       "seconds": r["seconds"], "iterations": r["iterations"],
-                       "stats": r["stats"]})
-        return r, lay
-
-    lay, _ = _layout(options.mesh_intervals, d)
-    guesses = initial_guesses(case, qT, wT, options.windings)
-    if not options.search:
-        name = "eigen[+0]" if guesses["eigen[+0]"][0] == 1 else "eigen[-1]"
-        starts = {f"slerp:{name}": guesses[name]}
-    else:
-        starts = dict(guesses)
-    for wname, traj in (warm_starts or {}).items():
-        q_end = _continuous_sign(traj["q"])[-1]
-        starts[f"warm:{wname}"] = (1 if np.dot(q_end, qT) >= 0 else -1, traj)
-
-    records, solutions = [], []
-    for name, (sign, traj) in starts.items():
-        try:
-            x0, _ = _trajectory_to_lgr(lay, traj, case)
-        except Exception as exc:
-            records.append(dict(guess=name, sign=sign, J=float("nan"), status=f"bad guess: {exc}",
-                                iterations=0, converged=False))
-            continue
-        r, _ = lgr(options.mesh_intervals, params(sign), x0, "search")
-        rec = dict(guess=name, sign=int(sign), J=r["f"] * Jfac, status=r["status"],
-                   iterations=r["iterations"], converged=r["success"], seconds=r["seconds"])
-        records.append(rec)
-        if r["success"]:
-            solutions.append((rec, r["x"]))
-
-    local = distinct_local_optima(solutions, options.distinct_tol)
-    iterations = int(sum(max(r["iterations"], 0) for r in records))
-    if not solutions:
-        return failed_search(records, iterations, time.perf_counter() - t_start, options)
-
-    best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
-    sign = best_rec["sign"]
-    p = params(sign)
-    problems = []
-    cert = {"guess": best_rec["guess"], "meshes": [{"N": lay.N, "J": best_rec["J"]}]}
-
-    rel_error = None
-    J_best = best_rec["J"]
-    tr = lay
-    if options.refine:
-        for _ in range(options.max_refinements):
-            tr2, _ = _layout(2 * tr.N, d)
-            S, U = tr.evaluate(best_x, tr2.node_times())
-            _, U = tr.evaluate(best_x, tr2.control_times())
-            r, _ = lgr(tr2.N, p, tr2.pack(S, U), "refine")
-            iterations += max(r["iterations"], 0)
-            cert["meshes"].append({"N": tr2.N, "J": r["f"] * Jfac, "status": r["status"],
-                                   "iterations": r["iterations"]})
-            if not r["success"]:
-                problems.append(f"refinement to N={tr2.N} did not converge ({r['status']})")
-                break
-            J_new = r["f"] * Jfac
-            rel_error = mesh_error_estimate(J_best, J_new, d)
-            tr, best_x, J_best = tr2, r["x"], J_new
-            if rel_error < options.mesh_tol:
-                break
-        if rel_error is None or rel_error >= options.mesh_tol:
-            problems.append(f"mesh refinement: estimated relative error {rel_error} >= "
-                            f"{options.mesh_tol}")
-    else:
-        problems.append("mesh refinement switched off")
-
-    resim = certify_resimulation(case, tr, best_x, qT, wT, J_best, options, problems)
-    S, _ = tr.unpack(best_x)
-    cert["collocation_quat_norm_T"] = float(np.linalg.norm(S[0:4, -1]))
-
-    J2 = None
-    if options.second_transcription:
-        Inv = np.linalg.inv(case.inertia / ic)
-        Js, info = [], []
-        for Nh in (options.hs_intervals // 2, options.hs_intervals):
-            times = np.linspace(0.0, 1.0, 2 * Nh + 1)
-            Sh, Uh = tr.evaluate(best_x, times)
-            x0 = np.concatenate([Sh.ravel(order="F"), Uh.ravel(order="F")])
-            r = _solve_hs(Nh, p, Inv, x0, ipopt)
-            record.append({"kind": "hermite_simpson", "N": Nh, "build_seconds": r["build_seconds"],
-                           "seconds": r["seconds"], "iterations": r["iterations"],
-                           "stats": r["stats"]})
-            info.append({"N": Nh, "status": r["status"], "iterations": r["iterations"],
-                         "seconds": r["seconds"]})
-            if not r["success"]:
-                Js = None
-                break
-            Js.append(r["f"] * ic**2 / T**3)
-            info[-1]["J"] = Js[-1]
-        cert["hermite_simpson"] = info
-        if Js is None:
-            problems.append("Hermite-Simpson transcription did not converge")
-        else:
-            J2 = (16 * Js[1] - Js[0]) / 15.0
-            cert["second_rel_diff"] = abs(J2 - J_best) / abs(J_best)
-            if cert["second_rel_diff"] > options.second_tol:
-                problems.append(f"Hermite-Simpson J differs by {cert['second_rel_diff']:.2e}")
-    else:
-        problems.append("second transcription switched off")
-
-    tau = np.linspace(0.0, 1.0, 10 * tr.N * tr.degree + 1)
-    Sd, Ud = tr.evaluate(best_x, tau)
-    qd = Sd[0:4].T / np.linalg.norm(Sd[0:4].T, axis=1, keepdims=True)
-    traj = {"t": tau * T, "q": qd, "w": Sd[4:7].T / T, "M": Ud.T * ic / T**2}
-
-    status = "certified" if not problems else "unconverged"
-    message = "all certification checks passed" if not problems else "; ".join(problems)
-    return OptimumResult(status, message, float(J_best), rel_error, int(sign), iterations,
-                         time.perf_counter() - t_start, local, resim, J2, options.as_dict(),
-                         traj, records, cert)
+    backend = _OptiRebuilt(options, [] if record is None else record)
+    return search_and_certify(case, options, warm_starts, terminal, backend)
