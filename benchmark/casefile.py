@@ -59,6 +59,7 @@ from .errors import InputError
 
 __all__ = [
     "load_case",
+    "read_toml",
     "case_from_dict",
     "resolve_case",
     "dump_case",
@@ -116,20 +117,26 @@ def load_case(path) -> Case:
         If the file cannot be read, is not TOML, or violates the schema (see the module
         docstring); ``path`` is ``path`` as given and ``field`` the dotted key.
     """
+    return case_from_dict(read_toml(path, "case file"), path=path)
+
+
+def read_toml(path, what="case file") -> dict:
+    """Parse a TOML file; unreadable, non-UTF-8 or malformed input is an :class:`InputError`
+    naming ``path`` (with line and column for a syntax error). ``what`` names the kind of file
+    in the message ("case file", "sweep spec")."""
     try:
         with open(path, "rb") as fh:
             raw = fh.read()
     except OSError as exc:
-        raise InputError(f"cannot read case file: {exc.strerror or exc}", path=path) from None
+        raise InputError(f"cannot read {what}: {exc.strerror or exc}", path=path) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(f"not UTF-8 text (byte {exc.start})", path=path) from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(_toml_message(exc), path=path) from None
-    return case_from_dict(data, path=path)
 
 
 def _toml_message(exc: Exception) -> str:

@@ -74,11 +74,6 @@ from pathlib import Path
 
 import numpy as np
 
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
-
 from .errors import InputError
 
 __all__ = ["SweepSpec", "SweepCase", "load_spec", "spec_from_dict", "GRID_PARAMETERS",
@@ -136,19 +131,9 @@ class SweepSpec:
 # ------------------------------------------------------------------------------------------
 def load_spec(path) -> SweepSpec:
     """Read and validate a sweep spec file (see the module docstring)."""
-    try:
-        text = Path(path).read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read sweep spec: {exc.strerror or exc}", path=path) from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text (byte {exc.start})", path=path) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        from .casefile import _toml_message
+    from .casefile import read_toml
 
-        raise InputError(_toml_message(exc), path=path) from None
-    return spec_from_dict(data, path=path)
+    return spec_from_dict(read_toml(path, "sweep spec"), path=path)
 
 
 def spec_from_dict(data, path=None) -> SweepSpec:
