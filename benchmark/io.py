@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from solvers import __version__
+from solvers.jsonsafe import json_safe
 
 __all__ = ["atomic_write_text", "atomic_write_bytes", "write_json", "write_csv", "provenance",
            "json_safe"]
@@ -55,24 +56,6 @@ def atomic_write_bytes(path, data: bytes) -> Path:
 
 def atomic_write_text(path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def json_safe(value):
-    """Recursively convert numpy types to Python ones and non-finite floats to ``None``."""
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return json_safe(value.tolist())
-    if isinstance(value, (np.floating, float)):
-        value = float(value)
-        return value if math.isfinite(value) else None
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
 
 
 def write_json(path, data) -> Path:

@@ -58,7 +58,6 @@ import csv
 import dataclasses
 import glob
 import hashlib
-import io
 import json
 import math
 import os
@@ -72,7 +71,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .io import atomic_write_text, json_safe, provenance, write_json
+from .io import atomic_write_text, json_safe, provenance, write_csv, write_json
 
 __all__ = ["add_parser", "run_sweep", "simulate_laws", "options_hash", "read_results_csv",
            "BASE_COLUMNS", "TIMING_COLUMNS"]
@@ -473,17 +472,6 @@ def _fmt(value):
     return str(value)
 
 
-def _csv_text(rows, columns, comments):
-    buffer = io.StringIO()
-    for line in comments:
-        buffer.write(f"# {line}\n")
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
-    for row in rows:
-        writer.writerow([_fmt(row.get(c)) for c in columns])
-    return buffer.getvalue()
-
-
 def read_results_csv(path, drop=TIMING_COLUMNS):
     """Rows of a results.csv as dicts of strings, without ``#`` comments and timing columns."""
     with open(path, newline="") as fh:
@@ -738,7 +726,8 @@ def _write_outputs(spec, out, parts, options, opt_hash, prov, executor):
     columns = list(BASE_COLUMNS[:2]) + parameters + list(BASE_COLUMNS[2:])
     comments = [f"slewbench {prov['version']} git {prov['git_commit']}",
                 f"sweep {spec.name} spec sha256 {spec.sha256}", f"options sha256 {opt_hash}"]
-    atomic_write_text(out / "results.csv", _csv_text(rows, columns, comments))
+    write_csv(out / "results.csv", columns, ([row.get(c) for c in columns] for row in rows),
+              comments)
     counts = {"total": len(spec.cases), "done": len(parts),
               "failed": sum(p["status"] in _FAILED for p in parts.values())}
     with_optimum = options.optimum is not None

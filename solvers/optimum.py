@@ -30,7 +30,6 @@ not converge is never reported as the optimum.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 
 import numpy as np
@@ -39,6 +38,7 @@ from scipy.integrate import solve_ivp
 from .attitude import eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
 from .case import Case
 from .dynamics import angular_acceleration, quat_derivative, torque_for
+from .jsonsafe import json_safe
 from .transcription_hs import get_hs
 from .transcription_lgr import get_lgr, lagrange_basis_matrix, scaled_parameters
 
@@ -162,25 +162,8 @@ class OptimumResult:
         for f in dataclasses.fields(self):
             if f.name == "trajectory":
                 continue
-            out[f.name] = _json_safe(getattr(self, f.name))
+            out[f.name] = json_safe(getattr(self, f.name))
         return out
-
-
-def _json_safe(v):
-    if isinstance(v, dict):
-        return {str(k): _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _json_safe(v.tolist())
-    if isinstance(v, (np.floating, float)):
-        v = float(v)
-        return v if math.isfinite(v) else None
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (np.bool_,)):
-        return bool(v)
-    return v
 
 
 # ---------------------------------------------------------------------------------------------
