@@ -463,7 +463,13 @@ def _cmd(args) -> int:
 def add_parser(subparsers, add_common=None):
     """Register ``slewbench bench`` (the shared run options do not apply here)."""
     p = subparsers.add_parser("bench", help="performance benchmark: batched simulator, "
-                                            "built-once optimum, scaling, memory")
+                                            "built-once optimum, scaling, memory",
+                              description="Time the batched simulator, the built-once optimum, "
+                                          "the scaling with mesh size, cases and workers, and "
+                                          "the memory of a 1,000-case run. Baseline and "
+                                          "candidate run in the same process on the same "
+                                          "inputs; each line prints their ratio and their "
+                                          "largest relative difference.")
     _configure(p)
     p.set_defaults(func=_cmd)
     return p

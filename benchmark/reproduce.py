@@ -416,14 +416,14 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
 
 
 def _cmd(args):
-    from .cli import _run_options
+    from .cli_options import run_options
 
     if args.dpi <= 0:
         raise InputError("must be > 0", field="--dpi")
     cases = tuple(c.strip() for c in args.cases.split(",") if c.strip())
     if not cases:
         raise InputError("no case given", field="--cases")
-    options = _run_options(args)
+    options = run_options(args)
     summary = reproduce(args.out, options, cases=cases, pdf=not args.no_pdf, dpi=args.dpi,
                         dt_study=not args.no_study, figures=not args.no_figures,
                         progress=lambda s: print(s, file=sys.stderr, flush=True))
@@ -440,7 +440,9 @@ def add_parser(subparsers, add_common):
     p = subparsers.add_parser(
         "reproduce", help="reproduce the paper's figures, tables and claims (REPORT.md)",
         description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", default="results/paper", help="output directory")
+    p.add_argument("--out", default="results/reproduce",
+                   help="output directory (default results/reproduce, not tracked by git; "
+                        "--out results/paper regenerates the committed reproduction)")
     p.add_argument("--cases", default=",".join(PAPER_CASES),
                    help="comma-separated cases (default paper-1,paper-2,paper-3)")
     p.add_argument("--dpi", type=float, default=110.0, help="PNG resolution (default 110)")

@@ -258,7 +258,7 @@ def _parse_values(text):
 
 def _cmd(args):
     from .casefile import load_case, resolve_case
-    from .cli import _run_options
+    from .cli_options import run_options
 
     base = load_case(resolve_case(args.case))
     if args.param not in PARAMS:
@@ -267,13 +267,13 @@ def _cmd(args):
     values = _parse_values(args.values)
     if args.draws < 1:
         raise InputError("must be >= 1", field="--draws")
-    options = _run_options(args)
+    options = run_options(args)
     study = run_study(base, args.param, values, options, draws=args.draws,
                       progress=lambda s: print(f"{base.name}: {s} ...", file=sys.stderr,
                                                flush=True))
     path = write_study(study, args.out)
     print(study_markdown(study))
-    print(f"wrote {path}")
+    print("wrote " + ", ".join(str(path.with_suffix(ext)) for ext in (".json", ".csv", ".md")))
     return 0
 
 

@@ -21,9 +21,9 @@ import pytest
 
 from benchmark.cli import main
 from benchmark.errors import InputError
-from benchmark.sweep import (CRASH_ENV, DaskExecutor, LocalExecutor, read_results_csv,
-                             run_sweep)
+from benchmark.sweep import DaskExecutor, LocalExecutor, read_results_csv, run_sweep
 from benchmark.sweep_spec import load_spec, spec_from_dict
+from sweep_faults import faulty
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -180,7 +180,7 @@ def test_outputs_and_aggregates(reference):
 
 
 class _NoWork(LocalExecutor):
-    def run(self, tasks, options, crash):
+    def run(self, tasks, options):
         assert not tasks, "a complete sweep must recompute nothing"
         return iter(())
 
@@ -205,14 +205,17 @@ def test_dask_local_cluster_gives_the_same_rows(reference, small_spec, tmp_path)
     assert read_results_csv(tmp_path / "results.csv") == reference[0]
 
 
-def test_failures_are_rows_and_dead_workers_are_retried_once(reference, small_spec, tmp_path,
-                                                             monkeypatch):
+def test_failures_are_rows_and_dead_workers_are_retried_once(reference, small_spec, tmp_path):
     spec = load_spec(small_spec)
     names = [sc.case.name for sc in spec.cases]
-    monkeypatch.setenv(CRASH_ENV, f"{names[0]},{names[1]}:always,{names[2]}:raise")
-    summary = run_sweep(spec, tmp_path, executor=LocalExecutor(2), progress=False)
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    plan = {names[0]: "once", names[1]: "always", names[2]: "raise"}
+    out = tmp_path / "out"
+    summary = run_sweep(spec, out, executor=LocalExecutor(2, evaluate=faulty(plan, marks)),
+                        progress=False)
     assert summary["done"] == 4 and summary["failed"] == 2
-    rows = read_results_csv(tmp_path / "results.csv", drop=("seconds", "attempts"))
+    rows = read_results_csv(out / "results.csv", drop=("seconds", "attempts"))
     ref = [{k: v for k, v in r.items() if k != "attempts"} for r in reference[0]]
     by_case = {}
     for row in rows:
@@ -222,18 +225,17 @@ def test_failures_are_rows_and_dead_workers_are_retried_once(reference, small_sp
     assert {r["status"] for r in by_case[names[1]]} == {"worker-died"}
     assert "died twice" in by_case[names[1]][0]["message"]
     assert {r["status"] for r in by_case[names[2]]} == {"error"}
-    assert "RuntimeError: test hook" in by_case[names[2]][0]["message"]
+    assert "RuntimeError: injected fault" in by_case[names[2]][0]["message"]
     # unaffected case (it may have shared the broken pool: then it was retried alone)
     assert by_case[names[3]] == ref[6:8]
-    attempts = {r["case"]: r["attempts"] for r in read_results_csv(tmp_path / "results.csv")}
+    attempts = {r["case"]: r["attempts"] for r in read_results_csv(out / "results.csv")}
     assert attempts[names[0]] == "2" and attempts[names[1]] == "2"
     # failures are kept on a rerun, recomputed with --retry-failed
-    monkeypatch.delenv(CRASH_ENV)
-    assert run_sweep(spec, tmp_path, executor=_NoWork(1), progress=False)["failed"] == 2
-    summary = run_sweep(spec, tmp_path, executor=LocalExecutor(2), progress=False,
+    assert run_sweep(spec, out, executor=_NoWork(1), progress=False)["failed"] == 2
+    summary = run_sweep(spec, out, executor=LocalExecutor(2), progress=False,
                         retry_failed=True)
     assert summary["failed"] == 0
-    assert read_results_csv(tmp_path / "results.csv", drop=("seconds", "attempts")) == ref
+    assert read_results_csv(out / "results.csv", drop=("seconds", "attempts")) == ref
 
 
 def _parts(out):
@@ -242,9 +244,10 @@ def _parts(out):
 
 def _start(spec, out):
     # each task takes >= 0.5 s, however fast the simulator, so the kills land mid-sweep
-    env = {**os.environ, "PYTHONUNBUFFERED": "1", CRASH_ENV: "*:sleep=0.5"}
-    return subprocess.Popen([sys.executable, "-m", "benchmark", "sweep", str(spec), "--out",
-                             str(out), "--workers", "1", "--no-cache"], cwd=ROOT, env=env,
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, str(ROOT / "tests" / "sweep_faults.py"), "0.5",
+                             "sweep", str(spec), "--out", str(out), "--workers", "1",
+                             "--no-cache"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -298,7 +301,10 @@ slew_angle_range_deg = [10.0, 30.0]
     J, J_star = float(row["J_M"]), float(row["J_star"])
     assert float(row["gap"]) == pytest.approx((J - J_star) / J_star, rel=1e-12)
     assert summary["options"]["optimum"]["search"] is False
-    assert "## gap by all" in (tmp_path / "out" / "aggregate.md").read_text()
+    text = (tmp_path / "out" / "aggregate.md").read_text()
+    assert "## gap, all cases" in text and " by all" not in text
+    # gaps in percent, as `slewbench run` prints them (benchmark.tables: "{:+.4%}")
+    assert f"| {float(row['gap']):+.4%} |" in text
 
 
 def test_example_specs_load():
@@ -309,10 +315,10 @@ def test_example_specs_load():
 
 def test_reference_simulator_fallback_matches_simulate(tmp_path, monkeypatch):
     """Without solvers.batch the sweep's numbers are exactly simulate()'s."""
-    import benchmark.sweep as sweep
+    from benchmark.sweep import worker
     from solvers.simulate import simulate
 
-    monkeypatch.setattr(sweep, "_batch_simulator", lambda: None)
+    monkeypatch.setattr(worker, "_batch_simulator", lambda: None)
     spec = spec_from_dict({"laws": ["lagrange"], "options": {"optimum": False},
                            "random": {"n": 1, "seed": 5, "duration": 4.0,
                                       "sample_period": 1.0}})
@@ -340,3 +346,17 @@ def test_a_second_sweep_on_the_same_directory_is_refused(small_spec, tmp_path):
     finally:
         holder.kill()
         holder.wait()
+
+
+def test_command_prints_outcome_and_paths_to_stdout(small_spec, tmp_path, capsys):
+    """As `slewbench run` and README: results and file paths on stdout, progress on stderr."""
+    out = tmp_path / "cmd"
+    assert main(["sweep", str(small_spec), "--out", str(out), "--workers", "1",
+                 "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    lines = captured.out.splitlines()
+    assert lines[0] == "4 of 4 cases, 0 failed"
+    assert lines[1] == (f"wrote {out / 'results.csv'}, {out / 'summary.json'}, "
+                        f"{out / 'aggregate.md'}")
+    assert all(Path(p).is_file() for p in lines[1][len("wrote "):].split(", "))
+    assert "wrote" not in captured.err
