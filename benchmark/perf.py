@@ -12,7 +12,7 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
 ``optimum_built_once``
     :func:`solvers.optimum.solve_optimum` (LGR NLP built once per mesh with parameters; caches
     cleared first so its build time is included) against
-    :func:`solvers.optimum_baseline.solve_optimum_baseline` (``casadi.Opti`` rebuilt per solve,
+    :func:`benchmark.optimum_baseline.solve_optimum_baseline` (``casadi.Opti`` rebuilt per solve,
     MX, constants) on paper case 3, default :class:`~solvers.optimum.OptimumOptions`. Target:
     >= 5x, equal J* to 1e-9. Reports IPOPT iterations and the split of the wall time between
     building, NLP function evaluations (CasADi's ``t_wall_nlp_*`` statistics) and the rest of
@@ -204,7 +204,7 @@ def _run_candidate(case, options, cold=True):
 
 def bench_optimum(cfg, emit):
     from solvers.optimum import OptimumOptions
-    from solvers.optimum_baseline import solve_optimum_baseline
+    from benchmark.optimum_baseline import solve_optimum_baseline
 
     from .casefile import load_case, resolve_case
 

@@ -127,7 +127,7 @@ def test_opti_baseline_gives_the_same_optimum_on_the_analytic_sphere():
     """Spherical rest-to-rest slew: J* = 12 I^2 Phi^2 / T^3 (analytic, NOTES section 5), and the
     Opti baseline returns the same J* as the built-once NLP."""
     from solvers.optimum import OptimumOptions, solve_optimum
-    from solvers.optimum_baseline import solve_optimum_baseline
+    from benchmark.optimum_baseline import solve_optimum_baseline
 
     I, phi, T = 1000.0, np.radians(100.0), 60.0
     qT = quat_from_rotvec(np.array([1.0, 2.0, 2.0]) / 3.0 * phi)

@@ -1,6 +1,7 @@
 """The straightforward way to the certified optimum: ``casadi.Opti``, rebuilt for every solve.
 
-This is the *performance baseline* of :mod:`solvers.optimum` (``slewbench bench``): the same
+This is the *performance baseline* of :mod:`solvers.optimum` (``slewbench bench``, which is
+why it lives with the benchmark and not among the solvers): the same
 problem, the same transcriptions (LGR collocation of :mod:`solvers.transcription_lgr`, the
 Hermite-Simpson cross-check of :mod:`solvers.transcription_hs`), the same starts, global search
 and certification, but written the way a first implementation usually is:
@@ -28,9 +29,9 @@ import time
 import casadi as ca
 import numpy as np
 
-from .case import Case
-from .optimum import OptimumOptions, OptimumResult, search_and_certify
-from .transcription_lgr import N_PARAMS, LGRTranscription, _qmul, radau_data
+from solvers.case import Case
+from solvers.optimum import OptimumOptions, OptimumResult, search_and_certify
+from solvers.transcription_lgr import N_PARAMS, LGRTranscription, _qmul, radau_data
 
 __all__ = ["solve_optimum_baseline"]
 
