@@ -79,8 +79,8 @@ def _matvec(A, v):
 
 
 def _cross(a, b):
-    # same as np.cross(a, b) on the last axis, without its axis bookkeeping (2x faster on
-    # the small (n, 3) arrays of a batch, where call overhead dominates)
+    # same as np.cross(a, b) on the last axis, without its axis bookkeeping (which dominates
+    # on the small (n, 3) arrays of a batch)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)

@@ -46,9 +46,9 @@ class HSTranscription:
 
 def _build(N: int, ipopt_options: dict) -> HSTranscription:
     # One segment's defects and cost as an SX function, mapped over the mesh in an MX NLP.
-    # This NLP is solved once per case (warm-started, ~5 iterations), so its build time matters
-    # more than its evaluation speed: mapped, N = 200 builds in 0.12 s instead of 0.71 s fully
-    # expanded, and solves in 0.15 s instead of 0.11 s (paper case 3, same J to all digits).
+    # This NLP is solved once per case (warm-started, a few iterations), so its build time
+    # matters more than its evaluation speed, and mapping builds much faster than fully
+    # expanding for the same J (measured by `slewbench bench`).
     n = 2 * N + 1
     h = 1.0 / N
     sa, sm, sb = (ca.SX.sym(name, 7) for name in ("sa", "sm", "sb"))

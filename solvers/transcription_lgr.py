@@ -217,7 +217,7 @@ def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LG
 
     # Fully expanded SX for the meshes the global search solves many times (fast evaluation);
     # the interval function mapped in MX for refinement meshes, solved once warm-started in a
-    # few iterations, where the ~5x faster build wins (N = 40: 0.1 s instead of 0.5 s).
+    # few iterations, where the faster build wins.
     sym = ca.MX if mapped else ca.SX
     x = sym.sym("x", 7 * n_nodes + 3 * n_ctrl)
     p = sym.sym("p", N_PARAMS)
