@@ -122,7 +122,19 @@ def _inverse_coefficient(p: np.ndarray) -> np.ndarray:
 # Quaternions
 # ---------------------------------------------------------------------------------------------
 def quat_multiply(p, q):
-    """Hamilton product ``p (x) q`` of quaternions ``[x, y, z, w]`` (scalar last)."""
+    """Hamilton product ``p (x) q`` of quaternions ``[x, y, z, w]`` (scalar last).
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+        Quaternions ``[x, y, z, w]``; leading axes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        ``p (x) q``: rotating by ``p`` then by ``q`` in the body frame of ``p`` (attitudes
+        compose as ``q_inertial_to_c = q_inertial_to_b (x) q_b_to_c``).
+    """
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
     pv, pw = p[..., :3], p[..., 3:]
@@ -133,13 +145,34 @@ def quat_multiply(p, q):
 
 
 def quat_conjugate(q):
-    """Conjugate (inverse of a unit quaternion), ``[x, y, z, w] -> [-x, -y, -z, w]``."""
+    """Conjugate (inverse of a unit quaternion), ``[x, y, z, w] -> [-x, -y, -z, w]``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternion(s) ``[x, y, z, w]``.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+    """
     q = np.asarray(q, dtype=float)
     return np.concatenate([-q[..., :3], q[..., 3:]], axis=-1)
 
 
 def quat_normalize(q):
-    """Scale ``q`` to unit norm. Raises ``ValueError`` for a zero quaternion."""
+    """Scale ``q`` to unit norm. Raises ``ValueError`` for a zero quaternion.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternion(s) ``[x, y, z, w]``, any non-zero norm.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        Unit quaternion(s), same sign as ``q``.
+    """
     q = np.asarray(q, dtype=float)
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(n == 0):
@@ -148,7 +181,18 @@ def quat_normalize(q):
 
 
 def quat_from_rotvec(phi):
-    """Unit quaternion ``exp(phi) = [u sin(phi/2), cos(phi/2)]`` of a rotation vector (Eq 2)."""
+    """Unit quaternion ``exp(phi) = [u sin(phi/2), cos(phi/2)]`` of a rotation vector (Eq 2).
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., 3)
+        Rotation vector(s) (rad), any magnitude.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        ``[x, y, z, w]``, exact at ``phi = 0``.
+    """
     phi = np.asarray(phi, dtype=float)
     angle = np.linalg.norm(phi, axis=-1, keepdims=True)
     # sin(a/2)/a via numpy's normalised sinc: exact at a = 0
@@ -160,6 +204,16 @@ def rotvec_from_quat(q):
     """Principal rotation vector (eigen-angle in [0, pi]) of a unit quaternion ``[x, y, z, w]``.
 
     ``q`` and ``-q`` give the same result.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternion(s) ``[x, y, z, w]``; need not be exactly unit (the result is scale-free).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``phi`` with ``|phi| <= pi`` (rad), exact to round-off near the identity.
     """
     q = np.asarray(q, dtype=float)
     sign = np.where(q[..., 3:] < 0.0, -1.0, 1.0)
@@ -190,6 +244,11 @@ def nearest_branch(phi, reference):
         Principal rotation vector(s), ``|phi| <= pi``.
     reference : array_like, shape (..., 3)
         Previous value of the rotation vector, in the same frame.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``phi + 2 pi n u`` for the minimising integer ``n``.
     """
     phi = np.asarray(phi, dtype=float)
     reference = np.asarray(reference, dtype=float)
@@ -215,6 +274,18 @@ def relative_rotvec(q_from, q_to, reference=None):
 
     With ``reference`` the branch nearest to it is returned (see :func:`nearest_branch`),
     otherwise the principal one (``|phi| <= pi``).
+
+    Parameters
+    ----------
+    q_from, q_to : array_like, shape (..., 4)
+        Attitudes ``[x, y, z, w]``, inertial to body.
+    reference : array_like, shape (..., 3), optional
+        Rotation vector whose branch to follow (rad, frame of ``q_from``).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``phi`` (rad), components in the body frame of ``q_from``.
     """
     phi = rotvec_from_quat(quat_multiply(quat_conjugate(q_from), q_to))
     if reference is None:
@@ -223,7 +294,18 @@ def relative_rotvec(q_from, q_to, reference=None):
 
 
 def eigen_angle(q1, q2):
-    """Eigen-angle (rad, in [0, pi]) of the rotation between two attitudes; sign-invariant."""
+    """Eigen-angle (rad, in [0, pi]) of the rotation between two attitudes; sign-invariant.
+
+    Parameters
+    ----------
+    q1, q2 : array_like, shape (..., 4)
+        Attitudes ``[x, y, z, w]``; ``q`` and ``-q`` are the same attitude.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Angle (rad) of the rotation ``q1^-1 (x) q2``, accurate near 0 and near pi.
+    """
     q1 = np.asarray(q1, dtype=float)
     q2 = np.asarray(q2, dtype=float)
     rel = quat_multiply(quat_conjugate(q1), q2)
@@ -235,7 +317,18 @@ def eigen_angle(q1, q2):
 
 def rotation_matrix(q):
     """Matrix ``R(q)`` of the active rotation by unit quaternion ``q`` (R maps body to inertial
-    components for an inertial-to-body attitude ``q``); satisfies ``R_dot = R [omega x]``."""
+    components for an inertial-to-body attitude ``q``); satisfies ``R_dot = R [omega x]``.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternion(s) ``[x, y, z, w]``, inertial to body.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        ``R`` with ``v_inertial = R @ v_body``.
+    """
     q = np.asarray(q, dtype=float)
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     R = np.empty(q.shape[:-1] + (3, 3))
@@ -255,7 +348,17 @@ def rotation_matrix(q):
 # Rotation-vector kinematics (Eqs 3 and 4, the latter corrected: see NOTES section 3)
 # ---------------------------------------------------------------------------------------------
 def skew(v):
-    """Cross-product matrix ``[v x]`` so that ``skew(v) @ w == cross(v, w)``."""
+    """Cross-product matrix ``[v x]`` so that ``skew(v) @ w == cross(v, w)``.
+
+    Parameters
+    ----------
+    v : array_like, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        Antisymmetric matrix ``[v x]``.
+    """
     v = np.asarray(v, dtype=float)
     out = np.zeros(v.shape[:-1] + (3, 3))
     out[..., 0, 1] = -v[..., 2]
@@ -268,7 +371,18 @@ def skew(v):
 
 
 def jacobian_right(phi):
-    """Right Jacobian ``J_r(phi) = I - c1 [phi x] + c2 [phi x]^2`` (so ``omega = J_r phi_dot``)."""
+    """Right Jacobian ``J_r(phi) = I - c1 [phi x] + c2 [phi x]^2`` (so ``omega = J_r phi_dot``).
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., 3)
+        Rotation vector(s) (rad) relative to the reference attitude.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        ``J_r(phi)``; maps ``phi_dot`` to the body rate in body axes.
+    """
     phi = np.asarray(phi, dtype=float)
     c1, c2, _, _ = _coefficients(np.linalg.norm(phi, axis=-1))
     S = skew(phi)
@@ -276,7 +390,18 @@ def jacobian_right(phi):
 
 
 def jacobian_right_inverse(phi):
-    """Inverse right Jacobian ``I + 1/2 [phi x] + c3 [phi x]^2``; singular at ``|phi| = 2 pi``."""
+    """Inverse right Jacobian ``I + 1/2 [phi x] + c3 [phi x]^2``; singular at ``|phi| = 2 pi``.
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., 3)
+        Rotation vector(s) (rad), ``|phi| < 2 pi``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        ``J_r(phi)^-1``; maps the body rate to ``phi_dot``.
+    """
     phi = np.asarray(phi, dtype=float)
     c3 = _inverse_coefficient(np.linalg.norm(phi, axis=-1))
     S = skew(phi)
@@ -284,7 +409,20 @@ def jacobian_right_inverse(phi):
 
 
 def rate_from_rotvec(phi, phi_dot):
-    """Body rate ``omega = f(phi, phi_dot) = J_r(phi) phi_dot`` (Eq 3), body axes."""
+    """Body rate ``omega = f(phi, phi_dot) = J_r(phi) phi_dot`` (Eq 3), body axes.
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., 3)
+        Rotation vector(s) (rad) relative to the reference attitude.
+    phi_dot : array_like, shape (..., 3)
+        Its time derivative (rad/s).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Body rate ``omega`` (rad/s), body axes.
+    """
     phi = np.asarray(phi, dtype=float)
     phi_dot = np.asarray(phi_dot, dtype=float)
     c1, c2, _, _ = _coefficients(np.linalg.norm(phi, axis=-1))
@@ -302,6 +440,20 @@ def accel_from_rotvec(phi, phi_dot, phi_ddot):
 
     with ``d_i = c_i'(|phi|)/|phi|``. The paper's Eq 4 has the coefficient of
     ``(u x phi_dot)`` wrong by a factor ``1/phi`` (NOTES section 3).
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., 3)
+        Rotation vector(s) (rad) relative to a fixed reference attitude.
+    phi_dot : array_like, shape (..., 3)
+        First time derivative (rad/s).
+    phi_ddot : array_like, shape (..., 3)
+        Second time derivative (rad/s^2).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Body angular acceleration ``omega_dot`` (rad/s^2), body axes.
     """
     phi = np.asarray(phi, dtype=float)
     phi_dot = np.asarray(phi_dot, dtype=float)
@@ -316,7 +468,20 @@ def accel_from_rotvec(phi, phi_dot, phi_ddot):
 
 
 def rotvec_rate_from_rate(phi, omega):
-    """Inverse of Eq 3: ``phi_dot = J_r(phi)^-1 omega``."""
+    """Inverse of Eq 3: ``phi_dot = J_r(phi)^-1 omega``.
+
+    Parameters
+    ----------
+    phi : array_like, shape (..., 3)
+        Rotation vector(s) (rad), ``|phi| < 2 pi``.
+    omega : array_like, shape (..., 3)
+        Body rate (rad/s), body axes.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``phi_dot`` (rad/s).
+    """
     phi = np.asarray(phi, dtype=float)
     omega = np.asarray(omega, dtype=float)
     c3 = _inverse_coefficient(np.linalg.norm(phi, axis=-1))[..., None]

@@ -91,12 +91,46 @@ def _gyro(inertia, bias, w):
 
 
 def torque_batched(inertia, bias, w, w_dot):
-    """``M = I w_dot + w x (I w + h)`` (Eq 53/59) with per-case inertia, broadcasting."""
+    """``M = I w_dot + w x (I w + h)`` (Eq 53/59) with per-case inertia, broadcasting.
+
+    Parameters
+    ----------
+    inertia : ndarray, shape (n, 3, 3)
+        Inertia of each case (kg m^2, body axes).
+    bias : ndarray, shape (n, 3)
+        Momentum bias of each case (N m s, body axes).
+    w : ndarray, shape (..., n, 3)
+        Body rates (rad/s, body axes).
+    w_dot : ndarray, shape (..., n, 3)
+        Wanted body angular accelerations (rad/s^2).
+
+    Returns
+    -------
+    ndarray, shape (..., n, 3)
+        Torque (N m, body axes).
+    """
     return _matvec(inertia, w_dot) + _gyro(inertia, bias, w)
 
 
 def accel_batched(inertia, inertia_inv, bias, w, torque):
-    """``w_dot = I^-1 (M - w x (I w + h))`` with per-case inertia, broadcasting."""
+    """``w_dot = I^-1 (M - w x (I w + h))`` with per-case inertia, broadcasting.
+
+    Parameters
+    ----------
+    inertia, inertia_inv : ndarray, shape (n, 3, 3)
+        Inertia of each case and its inverse (kg m^2, body axes).
+    bias : ndarray, shape (n, 3)
+        Momentum bias of each case (N m s, body axes).
+    w : ndarray, shape (..., n, 3)
+        Body rates (rad/s, body axes).
+    torque : ndarray, shape (..., n, 3)
+        Applied torques (N m, body axes).
+
+    Returns
+    -------
+    ndarray, shape (..., n, 3)
+        ``w_dot`` (rad/s^2, body axes).
+    """
     return _matvec(inertia_inv, torque - _gyro(inertia, bias, w))
 
 
@@ -111,6 +145,26 @@ def coast_batched(q, w, inertia, inertia_inv, bias, duration, n_steps):
     """Torque-free motion of every case over ``duration`` (negative: backwards), fixed-step RK4.
 
     Returns ``(q_end, w_end)``, the quaternion normalised.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 4)
+        Attitudes ``[x, y, z, w]``, inertial to body.
+    w : ndarray, shape (n, 3)
+        Body rates (rad/s, body axes).
+    inertia, inertia_inv : ndarray, shape (n, 3, 3)
+        Inertia of each case and its inverse (kg m^2).
+    bias : ndarray, shape (n, 3)
+        Momentum bias of each case (N m s).
+    duration : float
+        Coast time (s), the same for every case.
+    n_steps : int
+        RK4 steps.
+
+    Returns
+    -------
+    q_end : ndarray, shape (n, 4)
+    w_end : ndarray, shape (n, 3)
     """
     h = duration / n_steps
     def f(q, w):

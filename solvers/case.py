@@ -52,6 +52,29 @@ class Case:
 
     Build one with :meth:`Case.build`, which validates shapes and derives the missing target
     datum; the raw constructor expects everything already consistent.
+
+    Attributes
+    ----------
+    name : str
+        Case name (the file stem for built-in cases).
+    inertia : ndarray, shape (3, 3)
+        Inertia (kg m^2, body axes).
+    momentum_bias : ndarray, shape (3,)
+        Momentum bias (N m s, body axes, constant in the body).
+    duration : float
+        Slew time T (s).
+    sample_period : float
+        Measurement period dt (s); T is a whole multiple of it.
+    q0, qT : ndarray, shape (4,)
+        Unit attitudes ``[x, y, z, w]`` (inertial to body) at 0 and T.
+    w0, wT : ndarray, shape (3,)
+        Body rates (rad/s, body axes) at 0 and T.
+    qT_next : ndarray, shape (4,)
+        Attitude at T + dt reached from (qT, wT) by a torque-free coast.
+    target_given : str
+        ``"qT_next"`` or ``"wT"``: which target datum the source gave (the other is derived).
+    description, source : str
+        Free text: what the case is and where it comes from.
     """
 
     name: str
@@ -89,6 +112,39 @@ class Case:
 
         ``inertia`` may be the three principal moments or a 3x3 matrix (kg m^2). Quaternions are
         normalised here; callers that must reject far-from-unit input check before.
+
+        Parameters
+        ----------
+        name : str
+            Case name.
+        inertia : array_like, shape (3,) or (3, 3)
+            Principal moments or the inertia matrix (kg m^2, body axes).
+        duration : float
+            Slew time T (s).
+        sample_period : float
+            Measurement period dt (s).
+        q0, qT : array_like, shape (4,)
+            Attitudes ``[x, y, z, w]`` (inertial to body) at 0 and T; normalised here.
+        w0 : array_like, shape (3,)
+            Body rate at 0 (rad/s, body axes).
+        qT_next : array_like, shape (4,), optional
+            Attitude at T + dt; the target rate wT is derived from it.
+        wT : array_like, shape (3,), optional
+            Body rate at T (rad/s, body axes); qT_next is derived from it.
+        momentum_bias : array_like, shape (3,), optional
+            Momentum bias (N m s, body axes); default zero.
+        description, source : str
+            Free text recorded with the case.
+
+        Returns
+        -------
+        Case
+
+        Raises
+        ------
+        ValueError
+            Both or neither of ``qT_next`` and ``wT`` given, wrong shapes, or a ``qT_next`` that no
+            torque-free motion reaches from ``qT`` in one sample period.
         """
         if (qT_next is None) == (wT is None):
             raise ValueError("give exactly one of qT_next and wT")
@@ -126,7 +182,17 @@ class Case:
         )
 
     def with_sample_period(self, sample_period: float) -> "Case":
-        """Same body and (q0, w0, qT, wT); qT_next recomputed for the new sample period."""
+        """Same body and (q0, w0, qT, wT); qT_next recomputed for the new sample period.
+
+        Parameters
+        ----------
+        sample_period : float
+            The new dt (s); the duration must remain a whole multiple of it.
+
+        Returns
+        -------
+        Case
+        """
         return Case.build(
             self.name, self.inertia, self.duration, sample_period, self.q0, self.w0, self.qT,
             wT=self.wT, momentum_bias=self.momentum_bias, description=self.description,
@@ -137,6 +203,20 @@ class Case:
         """Copy with fields replaced, keeping (qT, wT) and recomputing qT_next.
 
         Accepts the keyword arguments of :meth:`build` except ``qT_next``.
+
+        Parameters
+        ----------
+        **changes
+            Field name -> new value, with the units of :meth:`build`.
+
+        Returns
+        -------
+        Case
+
+        Raises
+        ------
+        ValueError
+            ``qT_next`` or an unknown field given.
         """
         if "qT_next" in changes:
             raise ValueError("with_changes keeps wT and recomputes qT_next; pass wT instead")
@@ -159,6 +239,7 @@ class Case:
 
     @cached_property
     def inertia_inv(self) -> np.ndarray:
+        """Inverse inertia (1/(kg m^2), body axes), computed once."""
         return np.linalg.inv(self.inertia)
 
     @cached_property
@@ -174,11 +255,24 @@ class Case:
         return float(eigen_angle(self.q0, self.qT))
 
     def is_spherical(self) -> bool:
+        """True if the inertia is exactly a multiple of the identity.
+
+        Returns
+        -------
+        bool
+        """
         return bool(np.allclose(self.inertia, self.inertia[0, 0] * np.eye(3), rtol=0, atol=0))
 
     # ------------------------------------------------------------------ identity
     def defining_data(self) -> dict:
-        """The inputs that define the case (as a case file gives them; rates in deg/s)."""
+        """The inputs that define the case (as a case file gives them; rates in deg/s).
+
+        Returns
+        -------
+        dict
+            ``name``, ``inertia``, ``momentum_bias``, ``duration``, ``sample_period``, ``q0``,
+            ``w0_deg_s``, ``qT`` and the given target datum (``qT_next`` or ``wT_deg_s``).
+        """
         data = {
             "name": self.name,
             "inertia": self.inertia.tolist(),

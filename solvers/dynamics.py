@@ -38,6 +38,22 @@ def angular_acceleration(inertia, inertia_inv, bias, omega, torque):
     """``omega_dot = I^-1 (M - omega x (I omega + h))`` (Eq 53 solved for omega_dot).
 
     Inertia (3, 3) or per case (..., 3, 3); rates, bias and torque (..., 3); broadcasting.
+
+    Parameters
+    ----------
+    inertia, inertia_inv : array_like, shape (3, 3) or (..., 3, 3)
+        Inertia ``I`` (kg m^2, body axes) and its inverse.
+    bias : array_like, shape (3,) or (..., 3)
+        Momentum bias ``h`` (N m s, body axes).
+    omega : array_like, shape (..., 3)
+        Body rate (rad/s, body axes).
+    torque : array_like, shape (..., 3)
+        Applied torque ``M`` (N m, body axes).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``omega_dot`` (rad/s^2, body axes).
     """
     omega = np.asarray(omega, dtype=float)
     momentum = _matvec(inertia, omega) + bias
@@ -46,13 +62,43 @@ def angular_acceleration(inertia, inertia_inv, bias, omega, torque):
 
 def torque_for(inertia, bias, omega, omega_dot):
     """Torque that produces ``omega_dot`` at rate ``omega`` (Eq 53 / Eq 59), broadcasting as
-    :func:`angular_acceleration`."""
+    :func:`angular_acceleration`.
+
+    Parameters
+    ----------
+    inertia : array_like, shape (3, 3) or (..., 3, 3)
+        Inertia ``I`` (kg m^2, body axes).
+    bias : array_like, shape (3,) or (..., 3)
+        Momentum bias ``h`` (N m s, body axes).
+    omega : array_like, shape (..., 3)
+        Body rate (rad/s, body axes).
+    omega_dot : array_like, shape (..., 3)
+        Wanted body angular acceleration (rad/s^2, body axes).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``M = I omega_dot + omega x (I omega + h)`` (N m, body axes).
+    """
     omega = np.asarray(omega, dtype=float)
     return _matvec(inertia, omega_dot) + np.cross(omega, _matvec(inertia, omega) + bias)
 
 
 def quat_derivative(q, omega):
-    """``q_dot = 1/2 q (x) [omega, 0]`` (body rate, scalar-last quaternion)."""
+    """``q_dot = 1/2 q (x) [omega, 0]`` (body rate, scalar-last quaternion).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Attitude ``[x, y, z, w]``, inertial to body.
+    omega : array_like, shape (..., 3)
+        Body rate (rad/s, body axes).
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        ``q_dot`` (1/s).
+    """
     omega = np.asarray(omega, dtype=float)
     zero = np.zeros(omega.shape[:-1] + (1,))
     return 0.5 * quat_multiply(q, np.concatenate([omega, zero], axis=-1))
@@ -72,6 +118,26 @@ def propagate_torque_free(q, omega, inertia, bias, duration):
     """Torque-free motion from ``(q, omega)`` over ``duration`` seconds (negative: backwards).
 
     Returns ``(q_end, omega_end)``. Integrated with DOP853 at rtol 1e-13.
+
+    Parameters
+    ----------
+    q : array_like, shape (4,)
+        Initial attitude ``[x, y, z, w]``, inertial to body (normalised first).
+    omega : array_like, shape (3,)
+        Initial body rate (rad/s, body axes).
+    inertia : array_like, shape (3, 3)
+        Inertia (kg m^2, body axes).
+    bias : array_like, shape (3,)
+        Momentum bias (N m s, body axes).
+    duration : float
+        Coast time (s); negative integrates backwards.
+
+    Returns
+    -------
+    q_end : ndarray, shape (4,)
+        Unit attitude after the coast.
+    omega_end : ndarray, shape (3,)
+        Body rate after the coast (rad/s).
     """
     inertia = np.asarray(inertia, dtype=float)
     y0 = np.concatenate([quat_normalize(q), np.asarray(omega, dtype=float)])
@@ -97,6 +163,17 @@ def implied_target_rate(qT, qT_next, inertia, bias, dt):
     For a spherical body without bias the rate is constant in body axes and the answer is the
     closed form ``log(qT^-1 qT_next)/dt``; that is also the starting guess of a Gauss-Newton
     root-find for the general body (NOTES section 4).
+
+    Parameters
+    ----------
+    qT, qT_next : array_like, shape (4,)
+        Attitudes ``[x, y, z, w]`` (inertial to body) at T and at T + dt.
+    inertia : array_like, shape (3, 3)
+        Inertia (kg m^2, body axes).
+    bias : array_like, shape (3,)
+        Momentum bias (N m s, body axes).
+    dt : float
+        Sample period (s).
 
     Returns
     -------

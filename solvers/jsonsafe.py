@@ -11,7 +11,19 @@ __all__ = ["json_safe"]
 
 def json_safe(value):
     """Recursively convert numpy types to Python ones and non-finite floats to ``None``
-    (results files never contain NaN or Infinity)."""
+    (results files never contain NaN or Infinity).
+
+    Parameters
+    ----------
+    value : object
+        Nested dicts, lists, tuples, numpy arrays and scalars, Python scalars.
+
+    Returns
+    -------
+    object
+        The same structure with dict keys as str, arrays and tuples as lists, numpy scalars as
+        Python ones and NaN or infinite floats as ``None``; other objects unchanged.
+    """
     if isinstance(value, dict):
         return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

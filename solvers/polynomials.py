@@ -119,6 +119,13 @@ def hermite_basis(t, T):
 
     The interpolant is ``phi0 h00 + phidot0 h10 + phiT h01 + phidotT h11``.
 
+    Parameters
+    ----------
+    t : float or array_like
+        Time(s) from the start of the interval (s).
+    T : float
+        Interval length (s).
+
     Returns
     -------
     value, first, second : ndarray, shape (4,) + shape(t)

@@ -82,6 +82,20 @@ def scaled_sensitivities_numeric(lam, T=1.0, n_tau=2001):
 
     ``lam = 0`` uses the osculating limit of the basis. Returns a dict like
     :func:`scaled_sensitivities` (scalar ``lam`` only).
+
+    Parameters
+    ----------
+    lam : float
+        ``lambda = dt / T_k`` in [0, 1].
+    T : float
+        Remaining span ``T_k`` (s); the scaled values do not depend on it.
+    n_tau : int
+        Points of the tau grid on [0, 1].
+
+    Returns
+    -------
+    dict
+        ``{"S_r_kk", "S_p_kN", "S_r_kN"}`` as floats.
     """
     lam = float(lam)
     dt = lam * T
@@ -96,7 +110,18 @@ def scaled_sensitivities_numeric(lam, T=1.0, n_tau=2001):
 
 
 def sensitivity_table(lams=None):
-    """Rows ``{lambda, S_r_kk, S_p_kN, S_r_kN}`` on a lambda grid (default 0, 0.05, ..., 1)."""
+    """Rows ``{lambda, S_r_kk, S_p_kN, S_r_kN}`` on a lambda grid (default 0, 0.05, ..., 1).
+
+    Parameters
+    ----------
+    lams : array_like, optional
+        Values of lambda in [0, 1].
+
+    Returns
+    -------
+    list of dict
+        One row per lambda, keys ``lambda`` and :data:`SENSITIVITY_NAMES`.
+    """
     lams = np.linspace(0.0, 1.0, 21) if lams is None else np.asarray(lams, dtype=float)
     s = scaled_sensitivities(lams)
     return [{"lambda": float(l), **{k: float(s[k][i]) for k in SENSITIVITY_NAMES}}

@@ -60,6 +60,13 @@ class SimulationOptions:
     seed: int = 0
 
     def as_dict(self) -> dict:
+        """The options as a plain dict (as recorded in results files).
+
+        Returns
+        -------
+        dict
+            Field name -> value.
+        """
         return dataclasses.asdict(self)
 
 
@@ -71,6 +78,42 @@ class SimulationResult:
     why, and the metrics are ``None``). ``history`` holds arrays on the sample grid:
     ``t`` (n,), ``q`` (n, 4), ``w`` (n, 3), ``M`` (n, 3), ``w_dot`` (n, 3) and, for laws that
     have them, ``w_des`` and ``w_dot_des`` (n, 3).
+
+    Attributes
+    ----------
+    law : str
+        Name of the law.
+    status : str
+        ``"ok"`` or ``"diverged"``.
+    message : str
+        Why the law diverged (empty when ok).
+    diverged_at : float or None
+        Time of divergence (s from the start of the slew).
+    J_M : float or None
+        ``int_0^T M^T M dt`` (N^2 m^2 s, Eq 52 without the 1/2 factor).
+    Jr : float or None
+        ``int_0^T |w'| dt`` (rad/s, Eq 64).
+    peak_torque : float or None
+        Largest ``|M|`` on the history grid (N m).
+    err_T_deg : float or None
+        Eigen-angle between the attitude at T and ``qT`` (deg).
+    err_T_next_deg : float or None
+        Eigen-angle between the attitude after a torque-free coast to T + dt and ``qT_next``
+        (deg).
+    rate_err_T_deg_s : float or None
+        ``|w(T) - wT|`` (deg/s, body axes).
+    q_T : ndarray, shape (4,), or None
+        Attitude at T, ``[x, y, z, w]`` inertial to body.
+    w_T : ndarray, shape (3,), or None
+        Body rate at T (rad/s, body axes).
+    history : dict
+        Arrays on the sample grid (above).
+    options : dict
+        The law's and the simulation's options.
+    seconds : float
+        Wall time of the simulation (s).
+    rhs_evaluations : int
+        Right-hand-side evaluations of the integrator.
     """
 
     law: str
@@ -91,7 +134,14 @@ class SimulationResult:
     rhs_evaluations: int = 0
 
     def metrics(self) -> dict:
-        """JSON-safe summary (the ``laws.<name>`` entry of summary.json)."""
+        """JSON-safe summary (the ``laws.<name>`` entry of summary.json).
+
+        Returns
+        -------
+        dict
+            Status, message, J_M, Jr, peak torque, terminal errors, ``q_T``, ``w_T_deg_s`` (deg/s),
+            options and seconds; ``diverged_at`` when the law diverged.
+        """
         out = {
             "status": self.status,
             "message": self.message,
@@ -112,7 +162,22 @@ class SimulationResult:
 
 
 def measure_attitude(q, sigma_rad, rng):
-    """Noisy star-tracker measurement ``q (x) exp(n)``, ``n ~ N(0, sigma^2)`` per body axis."""
+    """Noisy star-tracker measurement ``q (x) exp(n)``, ``n ~ N(0, sigma^2)`` per body axis.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        True attitude ``[x, y, z, w]``, inertial to body.
+    sigma_rad : float
+        Noise standard deviation per body axis (rad); 0 returns ``q`` unchanged.
+    rng : numpy.random.Generator
+        Source of the noise.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        Measured unit attitude.
+    """
     if sigma_rad == 0:
         return np.asarray(q, dtype=float)
     noise = rng.normal(0.0, sigma_rad, size=np.shape(q)[:-1] + (3,))

@@ -28,7 +28,15 @@ import difflib
 
 
 class LawDiverged(RuntimeError):
-    """The law's guidance is undefined from time ``t`` on (message says why)."""
+    """The law's guidance is undefined from time ``t`` on (message says why).
+
+    Parameters
+    ----------
+    t : float
+        Time (s from the start of the slew) from which the guidance is undefined.
+    message : str
+        Why (kept as ``reason``).
+    """
 
     def __init__(self, t: float, message: str):
         super().__init__(f"t = {t:.6g} s: {message}")
@@ -37,7 +45,15 @@ class LawDiverged(RuntimeError):
 
 
 class SlewLaw:
-    """Base class of the closed-loop laws; see the module docstring for the contract."""
+    """Base class of the closed-loop laws; see the module docstring for the contract.
+
+    Parameters
+    ----------
+    case : Case
+        The slew: boundary data, inertia, momentum bias, duration and sample period.
+    **options
+        Law options; the base class accepts none and raises ``TypeError`` naming any given.
+    """
 
     name: str = ""
     uses_rate: bool = False
@@ -50,16 +66,65 @@ class SlewLaw:
             )
 
     def update_times(self):
+        """Times at which the law takes a measurement.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Sorted times in ``[0, T)`` (s); the first is 0.
+        """
         raise NotImplementedError
 
     def update(self, t, q_measured, w_measured=None):
+        """Take the measurement of time ``t`` (the simulator calls it at each update time).
+
+        Parameters
+        ----------
+        t : float
+            Update time (s).
+        q_measured : ndarray, shape (4,)
+            Measured attitude ``[x, y, z, w]``, inertial to body.
+        w_measured : ndarray, shape (3,), optional
+            Measured body rate (rad/s, body axes), only for laws with ``uses_rate = True``.
+
+        Raises
+        ------
+        LawDiverged
+            The guidance is undefined from ``t`` on.
+        """
         raise NotImplementedError
 
     def command(self, t, q, w):
+        """Torque to apply at time ``t`` during the current segment.
+
+        Parameters
+        ----------
+        t : float or ndarray
+            Time (s) within the current segment.
+        q : ndarray, shape (4,) or (..., 4)
+            True attitude ``[x, y, z, w]``, inertial to body.
+        w : ndarray, shape (3,) or (..., 3)
+            True body rate (rad/s, body axes).
+
+        Returns
+        -------
+        torque : ndarray, shape (..., 3)
+            Commanded torque (N m, body axes).
+        w_des : ndarray, shape (..., 3), or None
+            Desired body rate (rad/s) where the law has one.
+        w_dot_des : ndarray, shape (..., 3), or None
+            Desired body angular acceleration (rad/s^2) where the law has one.
+        """
         raise NotImplementedError
 
     def options(self) -> dict:
-        """Options that change the law's output (recorded in results files)."""
+        """Options that change the law's output (recorded in results files).
+
+        Returns
+        -------
+        dict
+            Option name -> value (empty for a law without options).
+        """
         return {}
 
 
@@ -74,7 +139,23 @@ LAW_NAMES = ("lagrange", "osculating")
 
 
 def get_law(name: str):
-    """Law class by name; an unknown name raises ``ValueError`` listing the valid ones."""
+    """Law class by name; an unknown name raises ``ValueError`` listing the valid ones.
+
+    Parameters
+    ----------
+    name : str
+        A registered law name (:data:`LAW_NAMES`).
+
+    Returns
+    -------
+    type
+        The :class:`SlewLaw` subclass.
+
+    Raises
+    ------
+    ValueError
+        Unknown name (the message suggests the nearest valid one).
+    """
     table = _registry()
     if name not in table:
         close = difflib.get_close_matches(name, table, n=1)

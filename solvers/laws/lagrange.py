@@ -74,8 +74,10 @@ def lagrange_command(s, remaining, dt, plan, inertia, bias):
         Sample period (s).
     plan : tuple of ndarray, shape (..., 3)
         Output of :func:`lagrange_plan`.
-    inertia : ndarray, shape (..., 3, 3); bias : ndarray, shape (..., 3)
-        Body inertia (kg m^2) and momentum bias (N m s), body axes.
+    inertia : ndarray, shape (..., 3, 3)
+        Body inertia (kg m^2, body axes).
+    bias : ndarray, shape (..., 3)
+        Momentum bias (N m s, body axes).
 
     Returns
     -------

@@ -47,9 +47,16 @@ def osculating_acceleration(phi_T, w, wT, remaining):
     phi_T : array_like, shape (..., 3)
         Target rotation vector relative to the current attitude (rad).
     w : array_like, shape (..., 3)
-        Current body rate (rad/s). wT : target body rate at T (rad/s).
+        Current body rate (rad/s, body axes).
+    wT : array_like, shape (..., 3)
+        Target body rate at T (rad/s, body axes).
     remaining : array_like, shape (...)
         ``T - t`` (s), positive.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Commanded body angular acceleration (rad/s^2, body axes).
     """
     phi_T_dot = rotvec_rate_from_rate(phi_T, wT)
     tau = np.asarray(remaining, dtype=float)[..., None]
@@ -71,7 +78,10 @@ def frozen_cubic_command(s, span, w_s, phi_T, phi_T_dot, inertia, bias):
         ``T - t_switch`` (s).
     w_s, phi_T, phi_T_dot : array_like, shape (..., 3)
         Body rate at the switch (rad/s), target rotation vector (rad) and its rate (rad/s).
-    inertia : (3, 3) or (..., 3, 3); bias : (..., 3)
+    inertia : ndarray, shape (3, 3) or (..., 3, 3)
+        Body inertia (kg m^2, body axes).
+    bias : ndarray, shape (..., 3)
+        Momentum bias (N m s, body axes).
 
     Returns
     -------
