@@ -10,6 +10,7 @@ is treated as absent and recomputed, never trusted. Entries are written atomical
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 from functools import lru_cache
 from pathlib import Path
@@ -51,8 +52,8 @@ def _digest_arrays(trajectories) -> str:
 # The modules whose source determines a solved optimum. Their content, not only the release
 # number, is part of the key, so a change to the solver between releases cannot serve a stale
 # optimum from the cache.
-_SOLVER_MODULES = ("optimum", "transcription_lgr", "transcription_hs", "dynamics", "attitude",
-                   "case", "convex")
+_SOLVER_MODULES = ("solvers.optimum", "solvers.transcription_lgr", "solvers.transcription_hs",
+                   "solvers.dynamics", "solvers.attitude", "solvers.case", "solvers.convex")
 
 
 @lru_cache(maxsize=1)
@@ -60,10 +61,9 @@ def solver_code_digest() -> str:
     """SHA-256 of the solver's source files and the CasADi version."""
     import casadi
 
-    root = Path(__file__).resolve().parent.parent / "solvers"
     h = hashlib.sha256(casadi.__version__.encode())
-    for name in _SOLVER_MODULES:
-        h.update((root / f"{name}.py").read_bytes())
+    for name in _SOLVER_MODULES:  # by module name, wherever the package puts the file
+        h.update(Path(importlib.util.find_spec(name).origin).read_bytes())
     return h.hexdigest()
 
 
