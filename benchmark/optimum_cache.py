@@ -52,8 +52,15 @@ def _digest_arrays(trajectories) -> str:
 # The modules whose source determines a solved optimum. Their content, not only the release
 # number, is part of the key, so a change to the solver between releases cannot serve a stale
 # optimum from the cache.
-_SOLVER_MODULES = ("solvers.optimum", "solvers.transcription_lgr", "solvers.transcription_hs",
-                   "solvers.dynamics", "solvers.attitude", "solvers.case", "solvers.convex")
+_SOLVER_MODULES = (
+    "solvers.optimum",
+    "solvers.transcription_lgr",
+    "solvers.transcription_hs",
+    "solvers.dynamics",
+    "solvers.attitude",
+    "solvers.case",
+    "solvers.convex",
+)
 
 
 @lru_cache(maxsize=1)

@@ -19,7 +19,10 @@ import sys
 import time
 from pathlib import Path
 
-from benchmark.sweep import worker
+if __name__ == "__main__":  # run as a script: import this checkout, not an installed copy
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmark.sweep import worker  # noqa: E402
 
 _EVALUATE = worker.evaluate_task  # the real evaluation, captured before any replacement
 EXIT_STATUS = 70
