@@ -1,4 +1,4 @@
-"""Case files: TOML in, validated :class:`solvers.case.Case` out, and back.
+"""Case files: TOML in, validated :class:`solvers.core.case.Case` out, and back.
 
 A case file holds one slew. The schema (every key below, nothing else)::
 
@@ -21,7 +21,7 @@ A case file holds one slew. The schema (every key below, nothing else)::
 
 Conventions: quaternions ``[x, y, z, w]``, scalar last, rotation from the inertial frame to the
 body frame (NOTES section 2); rates are body rates in **deg/s in the file** and rad/s in the
-:class:`~solvers.case.Case`. The target rate is given either as ``qT_next``, the attitude one
+:class:`~solvers.core.case.Case`. The target rate is given either as ``qT_next``, the attitude one
 sample period after T reached by a torque-free coast (as in the paper), or as ``wT``; the case
 derives the other (NOTES section 4).
 
@@ -52,8 +52,8 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-from solvers.attitude import quat_normalize
-from solvers.case import Case
+from solvers.core.attitude import quat_normalize
+from solvers.core.case import Case
 
 from .errors import InputError
 

@@ -48,7 +48,7 @@ def add_common(parser):
                         help="skip the CasADi/IPOPT optimum and the gaps")
     parser.add_argument("--max-solve-seconds", type=float, default=None,
                         help="wall-time limit of each IPOPT solve, s (default: "
-                             "solvers.optimum.OptimumOptions.max_solve_seconds)")
+                             "solvers.optimal_control.optimum.OptimumOptions.max_solve_seconds)")
     parser.add_argument("--noise-arcsec", type=float, default=0.0,
                         help="star-tracker attitude noise per axis, 1 sigma (arcsec)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
@@ -60,7 +60,7 @@ def add_common(parser):
 
 def run_options(args):
     """The :class:`benchmark.run.RunOptions` of parsed :func:`add_common` options."""
-    from solvers.simulate import SimulationOptions
+    from solvers.simulators.simulate import SimulationOptions
 
     from .run import RunOptions
 
@@ -68,7 +68,7 @@ def run_options(args):
         raise InputError(field="--noise-arcsec", message="must be >= 0")
     optimum = None
     if not args.no_optimum:
-        from solvers.optimum import OptimumOptions
+        from solvers.optimal_control.optimum import OptimumOptions
 
         kwargs = {}
         if args.max_solve_seconds is not None:

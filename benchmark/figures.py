@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers.attitude import eigen_angle, rotation_matrix
-from solvers.dynamics import angular_acceleration, propagate_torque_free
-from solvers.sensitivity import scaled_sensitivities
+from solvers.core.attitude import eigen_angle, rotation_matrix
+from solvers.core.dynamics import angular_acceleration, propagate_torque_free
+from solvers.core.sensitivity import scaled_sensitivities
 
 __all__ = ["make_figures", "FIGURES"]
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from solvers import __version__
-from solvers.jsonsafe import json_safe
+from solvers.core.jsonsafe import json_safe
 
 __all__ = ["atomic_write_text", "atomic_write_bytes", "write_json", "write_csv", "provenance",
            "json_safe"]

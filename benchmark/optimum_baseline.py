@@ -1,9 +1,9 @@
 """The straightforward way to the certified optimum: ``casadi.Opti``, rebuilt for every solve.
 
-This is the *performance baseline* of :mod:`solvers.optimum` (``slewbench bench``, which is
+This is the *performance baseline* of :mod:`solvers.optimal_control.optimum` (``slewbench bench``, which is
 why it lives with the benchmark and not among the solvers): the same
-problem, the same transcriptions (LGR collocation of :mod:`solvers.transcription_lgr`, the
-Hermite-Simpson cross-check of :mod:`solvers.transcription_hs`), the same starts, global search
+problem, the same transcriptions (LGR collocation of :mod:`solvers.optimal_control.transcription_lgr`, the
+Hermite-Simpson cross-check of :mod:`solvers.optimal_control.transcription_hs`), the same starts, global search
 and certification, but written the way a first implementation usually is:
 
 * a new ``casadi.Opti`` problem for every start, every refinement mesh and every
@@ -14,12 +14,12 @@ and certification, but written the way a first implementation usually is:
 
 It is kept correct on purpose (tests/test_batch.py checks it against :func:`solve_optimum` on
 the analytic sphere) so that the benchmark compares equal work: the search and certification
-are :func:`solvers.optimum.search_and_certify` itself, and this module only supplies the way
+are :func:`solvers.optimal_control.optimum.search_and_certify` itself, and this module only supplies the way
 each NLP is built and solved (the decision vector has the same layout as the built NLPs).
 
 Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rate in body axes;
 ``q_dot = 1/2 q (x) [omega, 0]``; ``I omega_dot + omega x (I omega + h) = M``; scaled variables
-as in :mod:`solvers.transcription_lgr`.
+as in :mod:`solvers.optimal_control.transcription_lgr`.
 """
 
 from __future__ import annotations
@@ -29,9 +29,9 @@ import time
 import casadi as ca
 import numpy as np
 
-from solvers.case import Case
-from solvers.optimum import OptimumOptions, OptimumResult, search_and_certify
-from solvers.transcription_lgr import N_PARAMS, LGRTranscription, _qmul, radau_data
+from solvers.core.case import Case
+from solvers.optimal_control.optimum import OptimumOptions, OptimumResult, search_and_certify
+from solvers.optimal_control.transcription_lgr import N_PARAMS, LGRTranscription, _qmul, radau_data
 
 __all__ = ["solve_optimum_baseline"]
 
@@ -83,7 +83,7 @@ def _run_opti(opti, x, J, x0, ipopt):
 
 
 def _solve_lgr(N, d, p, x0, ipopt):
-    """Build (Opti, MX, constants) and solve the LGR NLP of ``solvers.transcription_lgr``."""
+    """Build (Opti, MX, constants) and solve the LGR NLP of ``solvers.optimal_control.transcription_lgr``."""
     t_build = time.perf_counter()
     lay, C = _layout(N, d)
     In, Hn, q0, W0, qTs, WT = _split(p)
@@ -157,7 +157,7 @@ def _solve_hs(N, p, Inv, x0, ipopt):
 
 
 class _OptiRebuilt:
-    """The straightforward backend of :func:`solvers.optimum.search_and_certify`: every solve
+    """The straightforward backend of :func:`solvers.optimal_control.optimum.search_and_certify`: every solve
     builds a new ``casadi.Opti`` problem (MX, constants) and records its timings."""
 
     def __init__(self, options, record):
@@ -179,7 +179,7 @@ class _OptiRebuilt:
         return self._log(kind, tr.N, r)
 
     def solve_hs(self, N, ph, x0):
-        # ph = [LGR parameters, inverse scaled inertia (9)], as solvers.transcription_hs takes
+        # ph = [LGR parameters, inverse scaled inertia (9)], as solvers.optimal_control.transcription_hs takes
         inv = np.asarray(ph[N_PARAMS:N_PARAMS + 9], dtype=float).reshape(3, 3)
         r = _solve_hs(N, ph[:N_PARAMS], inv, x0, self.ipopt)
         return self._log("hermite_simpson", N, r)
@@ -187,12 +187,12 @@ class _OptiRebuilt:
 
 def solve_optimum_baseline(case: Case, options: OptimumOptions | None = None, warm_starts=None,
                            terminal=None, record=None) -> OptimumResult:
-    """Same contract and result as :func:`solvers.optimum.solve_optimum`, built the slow way.
+    """Same contract and result as :func:`solvers.optimal_control.optimum.solve_optimum`, built the slow way.
 
     Parameters
     ----------
     case, options, warm_starts, terminal
-        As for :func:`solvers.optimum.solve_optimum`.
+        As for :func:`solvers.optimal_control.optimum.solve_optimum`.
     record : list, optional
         If given, one dict per IPOPT solve is appended: ``{"kind", "N", "build_seconds",
         "seconds", "iterations", "stats"}`` (``stats`` is ``Opti.stats()``).

@@ -53,13 +53,13 @@ def _digest_arrays(trajectories) -> str:
 # number, is part of the key, so a change to the solver between releases cannot serve a stale
 # optimum from the cache.
 _SOLVER_MODULES = (
-    "solvers.optimum",
-    "solvers.transcription_lgr",
-    "solvers.transcription_hs",
-    "solvers.dynamics",
-    "solvers.attitude",
-    "solvers.case",
-    "solvers.convex",
+    "solvers.optimal_control.optimum",
+    "solvers.optimal_control.transcription_lgr",
+    "solvers.optimal_control.transcription_hs",
+    "solvers.core.dynamics",
+    "solvers.core.attitude",
+    "solvers.core.case",
+    "solvers.optimal_control.convex",
 )
 
 
@@ -105,7 +105,7 @@ def _read(path: Path, key: str):
 
 def cached_optimum(case, options, cache_dir=None, warm_starts=None, terminal=None):
     """``solve_optimum`` through the cache in ``cache_dir`` (no caching when ``None``)."""
-    from solvers.optimum import solve_optimum
+    from solvers.optimal_control.optimum import solve_optimum
 
     if cache_dir is None:
         return solve_optimum(case, options, warm_starts=warm_starts, terminal=terminal)

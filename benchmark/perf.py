@@ -4,16 +4,16 @@ Baseline and candidate run in the same process, one after the other, on the same
 a target counts only if both gave the same answer (the ``max rel diff`` of every line):
 
 ``batched_simulator``
-    The per-case reference :func:`solvers.simulate.simulate` (DOP853, rtol 1e-10, atol 1e-12)
-    against :func:`solvers.batch.simulate_batch` on seeded random cases
+    The per-case reference :func:`solvers.simulators.simulate.simulate` (DOP853, rtol 1e-10, atol 1e-12)
+    against :func:`solvers.simulators.batch.simulate_batch` on seeded random cases
     (:func:`benchmark.random_cases.random_cases`, T = 180 s, dt = 1 s), both laws. The
     reference is timed on the first ``ref_cases`` cases and scaled per case; the batch runs all
     of them. Target: >= 100x per case, max relative J_M difference < 1e-8.
 ``optimum_built_once``
-    :func:`solvers.optimum.solve_optimum` (LGR NLP built once per mesh with parameters; caches
+    :func:`solvers.optimal_control.optimum.solve_optimum` (LGR NLP built once per mesh with parameters; caches
     cleared first so its build time is included) against
     :func:`benchmark.optimum_baseline.solve_optimum_baseline` (``casadi.Opti`` rebuilt per solve,
-    MX, constants) on paper case 3, default :class:`~solvers.optimum.OptimumOptions`. Target:
+    MX, constants) on paper case 3, default :class:`~solvers.optimal_control.optimum.OptimumOptions`. Target:
     >= 5x, equal J* to 1e-9. Reports IPOPT iterations and the split of the wall time between
     building, NLP function evaluations (CasADi's ``t_wall_nlp_*`` statistics) and the rest of
     the solve (IPOPT's own work, mostly the MUMPS linear algebra, plus solver setup).
@@ -87,8 +87,8 @@ def _fit_exponent(x, y) -> float:
 # batched simulator
 # ---------------------------------------------------------------------------------------------
 def bench_simulator(cfg, emit):
-    from solvers.batch import simulate_batch
-    from solvers.simulate import SimulationOptions, simulate
+    from solvers.simulators.batch import simulate_batch
+    from solvers.simulators.simulate import SimulationOptions, simulate
 
     from .random_cases import random_cases
 
@@ -169,7 +169,7 @@ def _split(solves, build_seconds, wall, builds=None):
 
 def _run_candidate(case, options, cold=True):
     """solve_optimum (from cold NLP caches if ``cold``), every build and IPOPT solve recorded."""
-    from solvers import optimum, transcription_hs, transcription_lgr
+    from solvers.optimal_control import optimum, transcription_hs, transcription_lgr
 
     if cold:
         transcription_lgr._CACHE.clear()
@@ -203,7 +203,7 @@ def _run_candidate(case, options, cold=True):
 
 
 def bench_optimum(cfg, emit):
-    from solvers.optimum import OptimumOptions
+    from solvers.optimal_control.optimum import OptimumOptions
     from benchmark.optimum_baseline import solve_optimum_baseline
 
     from .casefile import load_case, resolve_case
@@ -255,8 +255,8 @@ def bench_optimum(cfg, emit):
 # scaling
 # ---------------------------------------------------------------------------------------------
 def bench_mesh_scaling(cfg, emit, case, options):
-    from solvers.optimum import (_solve_nlp, _trajectory_to_lgr, initial_guesses)
-    from solvers.transcription_lgr import get_lgr, scaled_parameters
+    from solvers.optimal_control.optimum import (_solve_nlp, _trajectory_to_lgr, initial_guesses)
+    from solvers.optimal_control.transcription_lgr import get_lgr, scaled_parameters
 
     ipopt = options.ipopt_options()
     guesses = initial_guesses(case, case.qT, case.wT, (0, -1))
@@ -289,7 +289,7 @@ def bench_mesh_scaling(cfg, emit, case, options):
 
 
 def bench_case_scaling(cfg, emit):
-    from solvers.batch import simulate_batch
+    from solvers.simulators.batch import simulate_batch
 
     from .random_cases import random_cases
 
@@ -311,7 +311,7 @@ def bench_case_scaling(cfg, emit):
 
 
 def _workers_row(cases, emit):
-    from solvers.batch import simulate_batch
+    from solvers.simulators.batch import simulate_batch
 
     n = len(cases)
     times, results = {}, {}
@@ -352,7 +352,7 @@ def peak_kib():
 
 
 from benchmark.random_cases import random_cases
-from solvers.batch import simulate_batch
+from solvers.simulators.batch import simulate_batch
 n, duration = int(sys.argv[1]), float(sys.argv[2])
 before = peak_kib()
 cases = random_cases(n, seed=2, duration=duration)
@@ -412,7 +412,7 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     if want("simulator"):
         bench_simulator(cfg, emit)
     if want("optimum") or want("mesh"):
-        from solvers.optimum import OptimumOptions
+        from solvers.optimal_control.optimum import OptimumOptions
 
         from .casefile import load_case, resolve_case
 

@@ -1,7 +1,7 @@
 """Seeded random slew cases for sweeps.
 
 Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rates in body axes,
-drawn in deg/s and stored in the :class:`~solvers.case.Case` in rad/s (as a case file would give
+drawn in deg/s and stored in the :class:`~solvers.core.case.Case` in rad/s (as a case file would give
 them, so :func:`benchmark.casefile.dump_case` round-trips them exactly).
 """
 
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from solvers.attitude import quat_from_rotvec, quat_multiply
-from solvers.case import Case
+from solvers.core.attitude import quat_from_rotvec, quat_multiply
+from solvers.core.case import Case
 
 from .casefile import canonical_unit_quaternion
 

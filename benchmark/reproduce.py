@@ -13,7 +13,7 @@ optimum (:func:`benchmark.run.run_case`) and writes into DIR
 * ``sensitivity_dt.{csv,md,json}`` -- the default empirical study: dt on paper-1
   (:mod:`benchmark.sensitivity`);
 * ``optimum_sensitivity.{json,md}`` -- dJ*/dp of the optimum for paper-1
-  (:mod:`solvers.optimum_sensitivity`);
+  (:mod:`solvers.optimal_control.optimum_sensitivity`);
 * ``figures/figNN_*.png`` (and ``.pdf`` unless ``--no-pdf``) -- Figs 3-13
   (:mod:`benchmark.figures`);
 * ``REPORT.md`` -- every quantitative claim of the paper beside our measured value and a
@@ -71,7 +71,7 @@ def _peak_times(t, e, split):
 
 def measure_claims(outcomes, audits, dt_study=None):
     """The paper's quantitative claims with our measured value and a verdict (list of dicts)."""
-    from solvers.sensitivity import scaled_sensitivities
+    from solvers.core.sensitivity import scaled_sensitivities
 
     from .figures import _error_with_coast, _jr
 
@@ -325,7 +325,7 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures) -> str
 def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=True,
               optimum_sensitivity=True, figures=True, progress=None):
     """Run everything (see the module docstring); returns the summary dict that was written."""
-    from solvers.sensitivity import SENSITIVITY_NAMES, sensitivity_table
+    from solvers.core.sensitivity import SENSITIVITY_NAMES, sensitivity_table
 
     from .casefile import load_case, resolve_case
     from .run import run_case
@@ -342,7 +342,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     audits = {}
     for case in loaded:
         try:
-            from solvers.convex import curvature_audit
+            from solvers.optimal_control.convex import curvature_audit
 
             a = curvature_audit(case)
             audits[case.name] = {k: v for k, v in a.items() if np.isscalar(v)}
@@ -377,13 +377,13 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     opt_md = None
     if optimum_sensitivity and options.optimum is not None and "paper-1" in outcomes:
         try:
-            from solvers.optimum_sensitivity import optimum_sensitivity as _osens
+            from solvers.optimal_control.optimum_sensitivity import optimum_sensitivity as _osens
 
             say("optimum sensitivity of paper-1 ...")
             o = outcomes["paper-1"]
             sens = _osens(o["case"], o["optimum"])
             summary["optimum_sensitivity"] = {"paper-1": sens}
-            from solvers.optimum_sensitivity import format_markdown as _osmd
+            from solvers.optimal_control.optimum_sensitivity import format_markdown as _osmd
 
             opt_md = _osmd(sens)
             write_json(out_dir / "optimum_sensitivity.json", {**prov, "paper-1": sens})

@@ -1,7 +1,7 @@
 """Run cases: every law, the certified optimum, gaps, and the files a researcher uses.
 
-For each case :func:`run_case` simulates each law (:func:`solvers.simulate.simulate`), solves
-the minimum-torque problem (:func:`solvers.optimum.solve_optimum`, through the on-disk cache)
+For each case :func:`run_case` simulates each law (:func:`solvers.simulators.simulate.simulate`), solves
+the minimum-torque problem (:func:`solvers.optimal_control.optimum.solve_optimum`, through the on-disk cache)
 and computes, per law,
 
 * ``gap = (J_M - J*)/J*`` against the optimum to the case's own terminal state, and
@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers.attitude import eigen_angle
+from solvers.core.attitude import eigen_angle
 from solvers.laws import LAW_NAMES, get_law
-from solvers.simulate import SimulationOptions, simulate
+from solvers.simulators.simulate import SimulationOptions, simulate
 
 from .io import provenance, write_csv, write_json
 
@@ -37,7 +37,7 @@ class RunOptions:
 
     laws: tuple = LAW_NAMES
     simulation: SimulationOptions = SimulationOptions()
-    optimum: object | None = None  # solvers.optimum.OptimumOptions
+    optimum: object | None = None  # solvers.optimal_control.optimum.OptimumOptions
     cache_dir: str | None = None
     matched_gap: bool = True
     curvature_audit: bool = True
@@ -66,7 +66,7 @@ def _trajectory_measures(case, optimum) -> dict:
     traj = optimum.trajectory or {}
     if optimum.status not in ("certified", "unconverged") or "M" not in traj:
         return {"peak_torque": None, "Jr": None}
-    from solvers.dynamics import angular_acceleration
+    from solvers.core.dynamics import angular_acceleration
 
     t, w, M = (np.asarray(traj[k], dtype=float) for k in ("t", "w", "M"))
     w_dot = angular_acceleration(case.inertia, case.inertia_inv, case.momentum_bias, w, M)
@@ -77,7 +77,7 @@ def _trajectory_measures(case, optimum) -> dict:
 def _curvature_audit(case) -> dict:
     """Eq 51 audit (cvxpy QP): min of int phi''^2 through the four control points at k = 0
     over [-dt, T + dt], against the single 4-point cubic's value."""
-    from solvers.convex import curvature_audit
+    from solvers.optimal_control.convex import curvature_audit
 
     try:
         audit = curvature_audit(case)

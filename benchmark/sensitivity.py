@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers.attitude import quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
+from solvers.core.attitude import quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
 
 from .errors import InputError
 from .io import atomic_write_text, provenance, write_csv, write_json

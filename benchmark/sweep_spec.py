@@ -13,7 +13,7 @@ nothing else; ``[grid]`` and ``[random]`` are mutually exclusive, exactly one is
     noise_arcsec = 0.0               # star-tracker noise per axis, 1 sigma (arcsec), >= 0
     seed = 0                         # seed of the measurement noise, integer >= 0
     matched_gap = true               # also the gap to the optimum to the reached state
-    [options.optimum_options]        # optional: any field of solvers.optimum.OptimumOptions
+    [options.optimum_options]        # optional: any field of solvers.optimal_control.optimum.OptimumOptions
     search = false                   #   (type-checked against the field's default)
 
     # either a grid: a base case and parameters with lists of values (cartesian product)
@@ -105,7 +105,7 @@ class SweepCase:
 
     index: int
     params: dict
-    case: object  # solvers.case.Case
+    case: object  # solvers.core.case.Case
 
 
 @dataclasses.dataclass(frozen=True)
@@ -255,7 +255,7 @@ class _SpecReader:
         return tuple(value)
 
     def options(self, value, laws):
-        from solvers.simulate import SimulationOptions
+        from solvers.simulators.simulate import SimulationOptions
 
         from .run import RunOptions
 
@@ -276,7 +276,7 @@ class _SpecReader:
             raise self.error(f + key, "given but options.optimum is false")
         opt = None
         if optimum:
-            from solvers.optimum import OptimumOptions
+            from solvers.optimal_control.optimum import OptimumOptions
 
             opt = OptimumOptions(**extra)
         return RunOptions(laws=laws,
@@ -284,7 +284,7 @@ class _SpecReader:
                           optimum=opt, matched_gap=matched)
 
     def optimum_options(self, value):
-        from solvers.optimum import OptimumOptions
+        from solvers.optimal_control.optimum import OptimumOptions
 
         fields = {fl.name: fl.default for fl in dataclasses.fields(OptimumOptions)}
         field = "options.optimum_options"

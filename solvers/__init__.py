@@ -1,7 +1,14 @@
-"""Numeric core of slewbench: attitude math, interpolation polynomials, laws, simulator.
+"""Numeric side of slewbench, in layers that import only downwards.
 
-This package imports only numpy and scipy, except :mod:`solvers.optimum` (CasADi) and
-:mod:`solvers.convex` (cvxpy), which are imported explicitly by the layers that need them.
+- :mod:`solvers.core`: attitude kinematics, interpolation polynomials, rigid-body dynamics,
+  the :class:`~solvers.core.case.Case` and JSON-safe data; numpy and scipy only;
+- :mod:`solvers.laws`: the closed-loop slew laws (Lagrange interpolation, osculating);
+- :mod:`solvers.simulators`: the closed-loop simulators (per-case reference, batched);
+- :mod:`solvers.optimal_control`: the certified optimum, its transcriptions and analyses
+  (CasADi, cvxpy), imported only by the code that needs them.
+
+No module outside :mod:`solvers.optimal_control` imports casadi, cvxpy or matplotlib
+(tests/test_layers.py checks it in a fresh interpreter).
 """
 
 __version__ = "0.1.0"

@@ -8,7 +8,7 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from solvers.case import Case  # noqa: E402
+from solvers.core.case import Case  # noqa: E402
 
 PAPER_Q0 = [0.0, 0.0, 1.0, 0.0]
 PAPER_QT = [-0.3829, -0.6621, 0.4139, 0.4936]

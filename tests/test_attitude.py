@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from solvers import attitude as att
+from solvers.core import attitude as att
 
 EPS = np.finfo(float).eps
 

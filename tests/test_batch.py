@@ -1,6 +1,6 @@
 """The batched simulator against the per-case reference, and the Opti baseline of the optimum.
 
-Reference values come from :func:`solvers.simulate.simulate` (adaptive DOP853, rtol 1e-11) and,
+Reference values come from :func:`solvers.simulators.simulate.simulate` (adaptive DOP853, rtol 1e-11) and,
 for the optimum, from the analytic anchor J* = 12 I^2 Phi^2 / T^3 (NOTES section 5). Correctness
 only: timing lives in ``benchmark/perf.py``.
 """
@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from benchmark.random_cases import random_cases
-from solvers.attitude import eigen_angle, quat_from_rotvec, rotation_matrix
-from solvers.batch import simulate_batch
-from solvers.case import Case
-from solvers.simulate import SimulationOptions, simulate
+from solvers.core.attitude import eigen_angle, quat_from_rotvec, rotation_matrix
+from solvers.simulators.batch import simulate_batch
+from solvers.core.case import Case
+from solvers.simulators.simulate import SimulationOptions, simulate
 
 LAWS = ("lagrange", "osculating")
 J_RTOL = 1e-8
@@ -126,7 +126,7 @@ def test_two_workers_give_the_same_results():
 def test_opti_baseline_gives_the_same_optimum_on_the_analytic_sphere():
     """Spherical rest-to-rest slew: J* = 12 I^2 Phi^2 / T^3 (analytic, NOTES section 5), and the
     Opti baseline returns the same J* as the built-once NLP."""
-    from solvers.optimum import OptimumOptions, solve_optimum
+    from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
     from benchmark.optimum_baseline import solve_optimum_baseline
 
     I, phi, T = 1000.0, np.radians(100.0), 60.0

@@ -1,4 +1,4 @@
-"""Tests of solvers.convex: the least-curvature audit (Eqs 49-51) and the linearised QP.
+"""Tests of solvers.optimal_control.convex: the least-curvature audit (Eqs 49-51) and the linearised QP.
 
 Reference values and where they come from:
 
@@ -21,11 +21,11 @@ from scipy.interpolate import CubicSpline
 
 pytest.importorskip("cvxpy")
 
-from solvers.attitude import (  # noqa: E402
+from solvers.core.attitude import (  # noqa: E402
     eigen_angle, quat_from_rotvec, quat_multiply, rotvec_rate_from_rate,
 )
-from solvers.case import Case  # noqa: E402
-from solvers.convex import control_points, curvature_audit, linearised_min_torque  # noqa: E402
+from solvers.core.case import Case  # noqa: E402
+from solvers.optimal_control.convex import control_points, curvature_audit, linearised_min_torque  # noqa: E402
 
 QT_PAPER = [-0.3829, -0.6621, 0.4139, 0.4936]
 

@@ -32,11 +32,11 @@ import solvers
 # TEMPORARY, for the merge: the optimum engineer is writing these modules' docstrings on
 # another branch. Delete this set once that branch is merged (the test then covers them).
 PENDING_OTHER_BRANCH = {
-    "solvers.optimum",
-    "solvers.transcription_lgr",
-    "solvers.transcription_hs",
-    "solvers.convex",
-    "solvers.optimum_sensitivity",
+    "solvers.optimal_control.optimum",
+    "solvers.optimal_control.transcription_lgr",
+    "solvers.optimal_control.transcription_hs",
+    "solvers.optimal_control.convex",
+    "solvers.optimal_control.optimum_sensitivity",
 }
 
 _UNDERLINE = re.compile(r"\s*-{3,}\s*")

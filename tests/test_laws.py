@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from solvers.attitude import quat_from_rotvec, relative_rotvec
-from solvers.case import Case
+from solvers.core.attitude import quat_from_rotvec, relative_rotvec
+from solvers.core.case import Case
 from solvers.laws import LawDiverged, get_law
 from solvers.laws.lagrange import LagrangeLaw
-from solvers.simulate import simulate
+from solvers.simulators.simulate import simulate
 
 I_SPH = 1000.0
 AXIS = np.array([1.0, 2.0, 2.0]) / 3.0
@@ -120,7 +120,7 @@ def test_principal_branch_only_would_reverse_the_slew(paper_cases, monkeypatch):
     """Shows the continuity test above can fail: with principal branches only (for phi_{k|N}
     and phi_{k|N+1} alike) the guidance flips when the remaining angle passes 180 deg."""
     import solvers.laws.lagrange as lagrange_module
-    from solvers.attitude import relative_rotvec as principal_capable
+    from solvers.core.attitude import relative_rotvec as principal_capable
 
     case = paper_cases["paper-2"]
     good = simulate(case, "lagrange")

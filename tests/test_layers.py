@@ -20,15 +20,15 @@ ROOT = Path(__file__).resolve().parent.parent
 FORBIDDEN = ("casadi", "cvxpy", "matplotlib")
 # the optimal-control side: allowed to import CasADi and cvxpy
 OPTIMAL_CONTROL = (
-    "solvers.optimum",
-    "solvers.transcription_lgr",
-    "solvers.transcription_hs",
-    "solvers.convex",
-    "solvers.optimum_sensitivity",
+    "solvers.optimal_control.optimum",
+    "solvers.optimal_control.transcription_lgr",
+    "solvers.optimal_control.transcription_hs",
+    "solvers.optimal_control.convex",
+    "solvers.optimal_control.optimum_sensitivity",
 )
 OPTIMAL_CONTROL_PACKAGE = "solvers.optimal_control"
-MUST_BE_CORE = ("solvers.attitude", "solvers.polynomials", "solvers.dynamics",
-                "solvers.case", "solvers.jsonsafe")
+MUST_BE_CORE = ("solvers.core.attitude", "solvers.core.polynomials", "solvers.core.dynamics",
+                "solvers.core.case", "solvers.core.jsonsafe")
 
 
 def numeric_modules():

@@ -3,7 +3,7 @@
 import pytest
 
 from benchmark.casefile import load_case, resolve_case
-from solvers.optimum import OptimumOptions, mesh_error_estimate, solve_optimum
+from solvers.optimal_control.optimum import OptimumOptions, mesh_error_estimate, solve_optimum
 
 
 def test_richardson_estimate_matches_the_error_measured_on_a_finer_mesh():

@@ -1,4 +1,4 @@
-"""Tests of the certified minimum-torque optimum (solvers.optimum).
+"""Tests of the certified minimum-torque optimum (solvers.optimal_control.optimum).
 
 Spherical bodies of the paper's cases use I = 1000 kg m^2 here (the team has not fixed the
 paper's spherical moment; costs scale with I^2).
@@ -11,11 +11,11 @@ import pytest
 
 pytest.importorskip("casadi")
 
-from solvers.attitude import eigen_angle, quat_from_rotvec  # noqa: E402
-from solvers.case import Case  # noqa: E402
-from solvers.dynamics import angular_acceleration, quat_derivative  # noqa: E402
-from solvers.optimum import OptimumOptions, OptimumResult, solve_optimum  # noqa: E402
-from solvers.transcription_lgr import get_lgr  # noqa: E402
+from solvers.core.attitude import eigen_angle, quat_from_rotvec  # noqa: E402
+from solvers.core.case import Case  # noqa: E402
+from solvers.core.dynamics import angular_acceleration, quat_derivative  # noqa: E402
+from solvers.optimal_control.optimum import OptimumOptions, OptimumResult, solve_optimum  # noqa: E402
+from solvers.optimal_control.transcription_lgr import get_lgr  # noqa: E402
 
 I_SPHERE = 1000.0
 Q0 = [0.0, 0.0, 1.0, 0.0]
@@ -66,7 +66,7 @@ def test_asymmetric_principal_axis_slew_betts():
 
 def _reintegrate(case, traj):
     # independent of the solver: piecewise-linear torque of the dense trajectory, RK4 through
-    # solvers.dynamics (coarse check of the physics; the tight one is in result.resim)
+    # solvers.core.dynamics (coarse check of the physics; the tight one is in result.resim)
     t, M = traj["t"], traj["M"]
     q, w = np.array(case.q0), np.array(case.w0)
     J = 0.0
@@ -93,7 +93,7 @@ def _reintegrate(case, traj):
 def test_paper2_certification(paper2_global):
     res = paper2_global
     assert res.status == "certified", res.message
-    # re-integrated (scipy DOP853 through solvers.dynamics) J equals J* to 1e-7
+    # re-integrated (scipy DOP853 through solvers.core.dynamics) J equals J* to 1e-7
     assert res.resim["J"] == pytest.approx(res.J, rel=1e-7)
     assert res.resim["err_T_deg"] < 1e-6
     assert res.resim["rate_err_T_deg_s"] < 1e-6

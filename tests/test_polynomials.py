@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from solvers.polynomials import hermite_basis, lagrange_basis, lagrange_tilde_basis
+from solvers.core.polynomials import hermite_basis, lagrange_basis, lagrange_tilde_basis
 
 T, DT = 37.0, 1.5
 TIMES = np.linspace(-DT, T + DT, 41)

@@ -1,4 +1,4 @@
-"""Property tests (Hypothesis) of the attitude math in :mod:`solvers.attitude`.
+"""Property tests (Hypothesis) of the attitude math in :mod:`solvers.core.attitude`.
 
 Conventions as in the module: quaternions ``[x, y, z, w]`` scalar last, ``q = q_ref (x) exp(phi)``,
 body rate ``omega = f(phi, phi_dot) = J_r(phi) phi_dot`` (Eq 3), ``omega_dot = g(phi, phi_dot,
@@ -21,7 +21,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from solvers.attitude import (
+from solvers.core.attitude import (
     accel_from_rotvec,
     eigen_angle,
     quat_from_rotvec,

@@ -28,7 +28,7 @@ from benchmark.casefile import load_case
 from benchmark.cli import main
 from benchmark.optimum_cache import CachedOptimum, cache_key, cached_optimum
 from benchmark.run import RunOptions, run_case, write_run
-from solvers.optimum import OptimumOptions, OptimumResult
+from solvers.optimal_control.optimum import OptimumOptions, OptimumResult
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -267,7 +267,7 @@ def test_identical_runs_give_identical_results(tmp_path, extra):
 def test_noise_seed_changes_the_result(tmp_path):
     """The determinism above is not vacuous: another seed gives another lagrange cost."""
     case = load_case(_write_case(tmp_path, SPHERE))
-    from solvers.simulate import SimulationOptions
+    from solvers.simulators.simulate import SimulationOptions
 
     J = [run_case(case, RunOptions(laws=("lagrange",), simulation=SimulationOptions(
         noise_arcsec=5.0, seed=seed)))["entry"]["laws"]["lagrange"]["J_M"] for seed in (3, 3, 4)]
@@ -296,7 +296,7 @@ def test_identical_optimum_runs_give_identical_results(tmp_path):
 # The optimum cache
 # ---------------------------------------------------------------------------------------------
 class _CountingSolver:
-    """Stands in for ``solvers.optimum.solve_optimum``; counts calls."""
+    """Stands in for ``solvers.optimal_control.optimum.solve_optimum``; counts calls."""
 
     def __init__(self, wrapped=None):
         self.wrapped = wrapped
@@ -329,18 +329,18 @@ def sphere_case(tmp_path):
 
 @pytest.fixture
 def fake_solver(monkeypatch):
-    import solvers.optimum
+    import solvers.optimal_control.optimum
 
     solver = _CountingSolver()
-    monkeypatch.setattr(solvers.optimum, "solve_optimum", solver)
+    monkeypatch.setattr(solvers.optimal_control.optimum, "solve_optimum", solver)
     return solver
 
 
 def test_second_run_with_same_cache_does_not_solve(tmp_path, sphere_case, monkeypatch):
-    import solvers.optimum
+    import solvers.optimal_control.optimum
 
-    solver = _CountingSolver(solvers.optimum.solve_optimum)
-    monkeypatch.setattr(solvers.optimum, "solve_optimum", solver)
+    solver = _CountingSolver(solvers.optimal_control.optimum.solve_optimum)
+    monkeypatch.setattr(solvers.optimal_control.optimum, "solve_optimum", solver)
     options = RunOptions(optimum=OptimumOptions(), cache_dir=str(tmp_path / "cache"))
     first = run_case(sphere_case, options)
     n_first = solver.calls
@@ -406,7 +406,7 @@ def test_corrupted_cache_entry_is_recomputed(tmp_path, sphere_case, fake_solver,
 
 
 def test_failed_optimum_is_not_cached(tmp_path, sphere_case, monkeypatch):
-    import solvers.optimum
+    import solvers.optimal_control.optimum
 
     calls = []
 
@@ -414,7 +414,7 @@ def test_failed_optimum_is_not_cached(tmp_path, sphere_case, monkeypatch):
         calls.append(1)
         return _fake_result(options, status="failed")
 
-    monkeypatch.setattr(solvers.optimum, "solve_optimum", failing)
+    monkeypatch.setattr(solvers.optimal_control.optimum, "solve_optimum", failing)
     for _ in range(2):
         assert cached_optimum(sphere_case, OptimumOptions(), tmp_path / "cache").status == "failed"
     assert len(calls) == 2
@@ -535,7 +535,7 @@ def test_atomic_write_replaces_content_and_json_is_strict(tmp_path):
 def test_cache_key_changes_with_the_solver_source(sphere_case, monkeypatch):
     """A change to the solver's code between releases must not serve a stale optimum."""
     from benchmark import optimum_cache
-    from solvers.optimum import OptimumOptions
+    from solvers.optimal_control.optimum import OptimumOptions
 
     before = optimum_cache.cache_key(sphere_case, OptimumOptions())
     monkeypatch.setattr(optimum_cache, "solver_code_digest", lambda: "0" * 64)

@@ -112,7 +112,7 @@ def test_vary_case_semantics(paper_cases):
     import numpy as np
 
     from benchmark.sensitivity import vary_case
-    from solvers.attitude import eigen_angle
+    from solvers.core.attitude import eigen_angle
 
     base = paper_cases["paper-1"]
     c = vary_case(base, "dt", 0.5)
@@ -129,7 +129,7 @@ def test_vary_case_semantics(paper_cases):
 def test_noise_study_monte_carlo(paper_cases):
     from benchmark.run import RunOptions
     from benchmark.sensitivity import run_study
-    from solvers.simulate import SimulationOptions
+    from solvers.simulators.simulate import SimulationOptions
 
     base = paper_cases["paper-1"].with_changes(duration=20.0)
     opts = RunOptions(laws=("lagrange",), simulation=SimulationOptions(seed=3), optimum=None)

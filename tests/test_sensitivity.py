@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from solvers.sensitivity import (scaled_sensitivities, scaled_sensitivities_numeric,
+from solvers.core.sensitivity import (scaled_sensitivities, scaled_sensitivities_numeric,
                                  sensitivity_table)
 
 
@@ -78,7 +78,7 @@ def test_table_and_bad_lambda():
 @pytest.fixture(scope="module")
 def sphere_optimum():
     from benchmark.casefile import load_case, resolve_case
-    from solvers.optimum import OptimumOptions, solve_optimum
+    from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
 
     case = load_case(resolve_case("spherical-rest"))
     opt = solve_optimum(case, OptimumOptions(search=False, second_transcription=False))
@@ -90,8 +90,8 @@ def test_optimum_sensitivity_analytic_sphere(sphere_optimum):
     """Analytic anchor (NOTES section 5): J* = 12 I^2 Phi^2 / T^3 for a rest-to-rest slew of a
     spherical body, so dJ*/dT = -3 J*/T, sum_i dJ*/dI_ii = 2 J*/I (uniform scaling of the
     inertia) and dJ*/dPhi = 2 J*/Phi (rotation of qT about the eigen-axis)."""
-    from solvers.attitude import rotvec_from_quat
-    from solvers.optimum_sensitivity import optimum_sensitivity
+    from solvers.core.attitude import rotvec_from_quat
+    from solvers.optimal_control.optimum_sensitivity import optimum_sensitivity
 
     case, opt = sphere_optimum
     s = optimum_sensitivity(case, opt)
@@ -111,7 +111,7 @@ def test_optimum_sensitivity_analytic_sphere(sphere_optimum):
                                     ("wT[2]", 1e-5), ("q0_rot[1]", 1e-5), ("qT_rot[0]", 1e-5),
                                     ("bias[2]", 0.01)])
 def test_optimum_sensitivity_matches_finite_differences(sphere_optimum, name, h):
-    from solvers.optimum_sensitivity import optimum_sensitivity, resolve_J
+    from solvers.optimal_control.optimum_sensitivity import optimum_sensitivity, resolve_J
 
     case, opt = sphere_optimum
     g = optimum_sensitivity(case, opt, parameters=[name])["gradient"][name]

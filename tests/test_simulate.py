@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from solvers.attitude import eigen_angle
-from solvers.dynamics import propagate_torque_free
-from solvers.simulate import SimulationOptions, simulate
+from solvers.core.attitude import eigen_angle
+from solvers.core.dynamics import propagate_torque_free
+from solvers.simulators.simulate import SimulationOptions, simulate
 
 
 def test_cost_converged_to_1e9(paper_cases):

@@ -314,16 +314,16 @@ def test_example_specs_load():
 
 
 def test_reference_simulator_fallback_matches_simulate(tmp_path, monkeypatch):
-    """Without solvers.batch the sweep's numbers are exactly simulate()'s."""
+    """Without solvers.simulators.batch the sweep's numbers are exactly simulate()'s."""
     from benchmark.sweep import worker
-    from solvers.simulate import simulate
+    from solvers.simulators.simulate import simulate
 
     monkeypatch.setattr(worker, "_batch_simulator", lambda: None)
     spec = spec_from_dict({"laws": ["lagrange"], "options": {"optimum": False},
                            "random": {"n": 1, "seed": 5, "duration": 4.0,
                                       "sample_period": 1.0}})
     summary = run_sweep(spec, tmp_path, executor=LocalExecutor(1), progress=False)
-    assert summary["simulator"] == {"simulator": "solvers.simulate.simulate"}
+    assert summary["simulator"] == {"simulator": "solvers.simulators.simulate.simulate"}
     (row,) = read_results_csv(tmp_path / "results.csv")
     assert float(row["J_M"]) == simulate(spec.cases[0].case, "lagrange").J_M
 

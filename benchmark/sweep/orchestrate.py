@@ -168,7 +168,7 @@ def _run(spec, out, parts_dir, options, executor, progress, retry_failed):
 
 def _chunk_size(n_todo, workers, options):
     try:
-        import solvers.batch  # noqa: F401
+        import solvers.simulators.batch  # noqa: F401
     except ImportError:
         return 1
     if options.optimum is not None:
@@ -200,7 +200,7 @@ def _write_outputs(spec, out, parts, options, opt_hash, prov, executor):
                   "parameters": parameters},
         "options": options.as_dict(), "options_sha256": opt_hash,
         "simulator": simulator_id() if options.optimum is None else
-        {"simulator": "solvers.simulate.simulate"},
+        {"simulator": "solvers.simulators.simulate.simulate"},
         "executor": executor.describe(),
         "complete": counts["done"] == counts["total"], **counts,
         "failures": [{"case": p["case"]["name"], "case_sha256": p["case"]["sha256"],

@@ -4,7 +4,7 @@ Everything here runs in a worker (a local process or a Dask worker) and returns 
 JSON-safe data; the sweep process alone writes files (:mod:`benchmark.sweep.parts`).
 
 Law simulations go through :func:`simulate_laws`, the single place that picks the batch
-simulator (``solvers.batch.simulate_batch``) when it is installed and ``simulate`` otherwise.
+simulator (``solvers.simulators.batch.simulate_batch``) when it is installed and ``simulate`` otherwise.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ __all__ = ["simulate_laws", "simulator_id", "evaluate_task", "ignore_sigint", "e
 
 
 def _batch_simulator():
-    """``solvers.batch.simulate_batch`` if installed, else ``None``."""
+    """``solvers.simulators.batch.simulate_batch`` if installed, else ``None``."""
     try:
-        from solvers.batch import simulate_batch
+        from solvers.simulators.batch import simulate_batch
     except ImportError:
         return None
     return simulate_batch
@@ -32,10 +32,10 @@ def simulator_id() -> dict:
     """Which simulator :func:`simulate_laws` uses, with its settings (part of the options hash:
     the batch and the reference simulators agree to ~1e-9, not bit for bit)."""
     if _batch_simulator() is None:
-        return {"simulator": "solvers.simulate.simulate"}
-    from solvers import batch
+        return {"simulator": "solvers.simulators.simulate.simulate"}
+    from solvers.simulators import batch
 
-    return {"simulator": "solvers.batch.simulate_batch",
+    return {"simulator": "solvers.simulators.batch.simulate_batch",
             "steps_per_interval": getattr(batch, "DEFAULT_STEPS_PER_INTERVAL", None),
             "terminal_resolution": getattr(batch, "DEFAULT_TERMINAL_RESOLUTION", None)}
 
@@ -43,10 +43,10 @@ def simulator_id() -> dict:
 def simulate_laws(cases, law, options, histories=False):
     """Simulate ``law`` on every case: the one switch between batch and per-case simulation.
 
-    Uses ``solvers.batch.simulate_batch`` (all cases at once) when it is installed, else
-    :func:`solvers.simulate.simulate` per case; never a mix, so a case's numbers do not depend
+    Uses ``solvers.simulators.batch.simulate_batch`` (all cases at once) when it is installed, else
+    :func:`solvers.simulators.simulate.simulate` per case; never a mix, so a case's numbers do not depend
     on how the sweep was chunked. Returns a list with a
-    :class:`~solvers.simulate.SimulationResult` or the exception raised, per case (an
+    :class:`~solvers.simulators.simulate.SimulationResult` or the exception raised, per case (an
     exception in one case must not cost the others their results). ``histories=True`` keeps
     the time histories (the optimum's warm starts need them).
     """
@@ -60,7 +60,7 @@ def simulate_laws(cases, law, options, histories=False):
                 return [exc]
         run_one = (lambda case: batch([case], law, options, histories=histories)[0])
     else:
-        from solvers.simulate import simulate
+        from solvers.simulators.simulate import simulate
 
         run_one = (lambda case: simulate(case, law, options))
     out = []

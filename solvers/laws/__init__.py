@@ -2,7 +2,7 @@
 
 Contract of a law (in the spirit of scipy's ``OdeSolver``)
 ----------------------------------------------------------
-A law is constructed from a :class:`~solvers.case.Case` and keyword options. The simulator then
+A law is constructed from a :class:`~solvers.core.case.Case` and keyword options. The simulator then
 
 1. asks :meth:`SlewLaw.update_times` for the sorted times in ``[0, T)`` at which the law takes a
    measurement; the first is 0. The simulator integrates the rigid body separately over each
@@ -19,7 +19,7 @@ reaches the 2 pi singularity of Eq 3, or non-finite values); the simulator turns
 result with status ``"diverged"`` and the time it happened, never a NaN in a table.
 
 Conventions: quaternions ``[x, y, z, w]`` inertial to body, rates and torques in body axes,
-SI units (see :mod:`solvers.attitude`).
+SI units (see :mod:`solvers.core.attitude`).
 """
 
 from __future__ import annotations

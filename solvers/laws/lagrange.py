@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..attitude import accel_from_rotvec, rate_from_rotvec, relative_rotvec
-from ..dynamics import torque_for
-from ..polynomials import lagrange_tilde_basis
+from ..core.attitude import accel_from_rotvec, rate_from_rotvec, relative_rotvec
+from ..core.dynamics import torque_for
+from ..core.polynomials import lagrange_tilde_basis
 from . import LawDiverged, SlewLaw
 
 __all__ = ["LagrangeLaw", "lagrange_plan", "lagrange_command"]

@@ -24,14 +24,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..attitude import (
+from ..core.attitude import (
     accel_from_rotvec,
     rate_from_rotvec,
     relative_rotvec,
     rotvec_rate_from_rate,
 )
-from ..dynamics import torque_for
-from ..polynomials import hermite_basis
+from ..core.dynamics import torque_for
+from ..core.polynomials import hermite_basis
 from . import LawDiverged, SlewLaw
 
 __all__ = ["OsculatingLaw", "osculating_acceleration", "frozen_cubic_command"]

@@ -1,6 +1,6 @@
 """Convex programs (cvxpy) around the paper's least-curvature and minimum-torque arguments.
 
-Two tools live here; both consume a frozen :class:`solvers.case.Case` and import cvxpy, so this
+Two tools live here; both consume a frozen :class:`solvers.core.case.Case` and import cvxpy, so this
 module is *not* imported by :mod:`solvers` itself (keep the numeric core light).
 
 * :func:`curvature_audit` checks the claim of Eqs 49-51 that the 4-point Lagrange cubic
@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.polynomial import Polynomial
 
-from .attitude import (
+from ..core.attitude import (
     quat_from_rotvec,
     quat_multiply,
     accel_from_rotvec,
@@ -58,7 +58,7 @@ def control_points(case):
 
     Parameters
     ----------
-    case : solvers.case.Case
+    case : solvers.core.case.Case
 
     Returns
     -------
@@ -119,7 +119,7 @@ def curvature_audit(case, n_grid=20, solver=_DEFAULT_SOLVER):
 
     Parameters
     ----------
-    case : solvers.case.Case
+    case : solvers.core.case.Case
     n_grid : int
         Grid intervals per sample period dt (grid step h = dt / n_grid). The discrete minimum
         converges to the natural spline's J as h -> 0.
@@ -283,7 +283,7 @@ def linearised_min_torque(case, n_nodes=101, terminal_rate="jacobian", solver=_D
 
     Parameters
     ----------
-    case : solvers.case.Case
+    case : solvers.core.case.Case
         ``momentum_bias`` is ignored (dropped with the gyroscopic terms).
     n_nodes : int
         Number of time nodes (>= 3).

@@ -7,7 +7,7 @@ the optimal value is the partial derivative of the Lagrangian (envelope theorem)
 
 which IPOPT/CasADi return as the ``lam_p`` output of ``nlpsol`` (sign checked against finite
 differences in tests/test_sensitivity.py: ``d f*/dp = -lam_p`` in CasADi's convention, see
-:data:`LAM_P_SIGN`). The NLP is :mod:`solvers.transcription_lgr` (not modified here), whose
+:data:`LAM_P_SIGN`). The NLP is :mod:`solvers.optimal_control.transcription_lgr` (not modified here), whose
 parameters are scaled: ``p = [I/I_c, h T/I_c, q0, T w0, +-qT, T wT]`` with ``I_c = trace(I)/3``,
 and ``J* = I_c^2 / T^3 f*``. The chain rule to physical parameters theta is
 
@@ -35,7 +35,7 @@ import dataclasses
 
 import numpy as np
 
-from .attitude import quat_multiply
+from ..core.attitude import quat_multiply
 from .optimum import OptimumOptions, _trajectory_to_lgr
 from .transcription_lgr import get_lgr, scaled_parameters
 

@@ -1,7 +1,7 @@
 """Batched closed-loop simulation: many cases under one law as arrays with a leading case axis.
 
 :func:`simulate_batch` is the fast path behind sweeps. It gives the same results as the per-case
-reference :func:`solvers.simulate.simulate` (same segments between the law's update times, same
+reference :func:`solvers.simulators.simulate.simulate` (same segments between the law's update times, same
 metrics, same ``"diverged"`` semantics, same measurement-noise draws) but integrates every case
 of a batch at once with a **fixed-step classic Runge-Kutta 4** scheme instead of adaptive
 DOP853:
@@ -38,7 +38,7 @@ therefore the results are the same as the reference's.
 
 Conventions: quaternions ``[x, y, z, w]`` inertial to body; rates, accelerations and torques in
 body axes; SI units and radians internally, metrics in degrees as in
-:class:`solvers.simulate.SimulationResult`.
+:class:`solvers.simulators.simulate.SimulationResult`.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ import time
 
 import numpy as np
 
-from .attitude import (
+from ..core.attitude import (
     eigen_angle,
     quat_from_rotvec,
     quat_multiply,
@@ -56,9 +56,9 @@ from .attitude import (
     relative_rotvec,
     rotvec_rate_from_rate,
 )
-from .laws import get_law
-from .laws import lagrange as _lagrange
-from .laws import osculating as _osculating
+from ..laws import get_law
+from ..laws import lagrange as _lagrange
+from ..laws import osculating as _osculating
 from .simulate import ARCSEC, SimulationOptions, SimulationResult
 
 __all__ = ["simulate_batch", "DEFAULT_STEPS_PER_INTERVAL"]
@@ -135,7 +135,7 @@ def accel_batched(inertia, inertia_inv, bias, w, torque):
 
 
 def _quat_rate(q, w):
-    # q_dot = 1/2 q (x) [w, 0] (same as solvers.dynamics.quat_derivative, fewer numpy calls)
+    # q_dot = 1/2 q (x) [w, 0] (same as solvers.core.dynamics.quat_derivative, fewer numpy calls)
     qv, qw = q[..., :3], q[..., 3:]
     vec = qw * w + _cross(qv, w)
     return 0.5 * np.concatenate([vec, -np.einsum("...i,...i->...", qv, w)[..., None]], axis=-1)

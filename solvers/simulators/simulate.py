@@ -27,9 +27,9 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .attitude import eigen_angle, quat_from_rotvec, quat_multiply, quat_normalize
-from .dynamics import angular_acceleration, propagate_torque_free, quat_derivative
-from .laws import LawDiverged, SlewLaw, get_law
+from ..core.attitude import eigen_angle, quat_from_rotvec, quat_multiply, quat_normalize
+from ..core.dynamics import angular_acceleration, propagate_torque_free, quat_derivative
+from ..laws import LawDiverged, SlewLaw, get_law
 
 __all__ = ["SimulationOptions", "SimulationResult", "simulate", "measure_attitude"]
 

@@ -77,7 +77,7 @@ def scaled_parameters(inertia, bias, duration, q0, w0, qT_signed, wT):
 
 
 def _qmul(p, q):
-    # Hamilton product, scalar last (same formula as solvers.attitude.quat_multiply)
+    # Hamilton product, scalar last (same formula as solvers.core.attitude.quat_multiply)
     pv, pw = p[:3], p[3]
     qv, qw = q[:3], q[3]
     vec = pw * qv + qw * pv + ca.cross(pv, qv)

@@ -1,12 +1,12 @@
 """Hermite-Simpson transcription of the minimum-torque slew: the independent cross-check.
 
-Same problem, conventions and nondimensionalisation as :mod:`solvers.transcription_lgr`
+Same problem, conventions and nondimensionalisation as :mod:`solvers.optimal_control.transcription_lgr`
 (quaternions ``[x, y, z, w]`` scalar last, inertial to body, body rates in body axes,
 ``q_dot = 1/2 q (x) [omega, 0]``), but a different discretisation: separated Hermite-Simpson
 on a uniform mesh of ``N`` segments, state and torque at the nodes and at the segment midpoints,
 explicit dynamics ``dW/dtau = In^-1 (U - W x (In W + Hn))`` (the inverse scaled inertia is an
 extra parameter), Simpson quadrature of the cost. Its cost converges as ``h^4``, so
-:func:`solvers.optimum` uses two meshes and a Richardson extrapolation.
+:func:`solvers.optimal_control.optimum` uses two meshes and a Richardson extrapolation.
 """
 
 from __future__ import annotations

@@ -11,16 +11,16 @@ Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body ra
 
 The problem has several local minima (the two quaternion signs of the target and the number
 of turns about the way), so :func:`solve_optimum` is a *global search*: it solves the
-Legendre-Gauss-Radau NLP of :mod:`solvers.transcription_lgr` (built once per mesh and reused)
+Legendre-Gauss-Radau NLP of :mod:`solvers.optimal_control.transcription_lgr` (built once per mesh and reused)
 from several initial guesses for both target signs, plus optional warm starts from the laws'
 closed-loop trajectories, keeps every distinct local optimum, and certifies the best one by
 
 1. mesh refinement (N doubled until the estimated relative error of J*, a Richardson
    estimate in the asymptotic regime, is below ``mesh_tol``: :func:`mesh_error_estimate`);
 2. re-integration of the optimal torque polynomial with scipy DOP853 (rtol 1e-12) through
-   :mod:`solvers.dynamics`, i.e. independently of the CasADi expressions: terminal attitude and
+   :mod:`solvers.core.dynamics`, i.e. independently of the CasADi expressions: terminal attitude and
    rate errors, and the re-integrated J;
-3. a second, independent transcription (Hermite-Simpson, :mod:`solvers.transcription_hs`,
+3. a second, independent transcription (Hermite-Simpson, :mod:`solvers.optimal_control.transcription_hs`,
    two meshes with Richardson extrapolation) that must agree with J*.
 
 IPOPT failures are results (``status`` / ``message``), never exceptions, and a start that did
@@ -35,10 +35,10 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .attitude import eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
-from .case import Case
-from .dynamics import angular_acceleration, quat_derivative, torque_for
-from .jsonsafe import json_safe
+from ..core.attitude import eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
+from ..core.case import Case
+from ..core.dynamics import angular_acceleration, quat_derivative, torque_for
+from ..core.jsonsafe import json_safe
 from .transcription_hs import get_hs
 from .transcription_lgr import get_lgr, lagrange_basis_matrix, scaled_parameters
 
@@ -85,7 +85,7 @@ class OptimumOptions:
     distinct_tol : float
         Two optima of the same sign are the same if their J agree to this relative tolerance.
     qp_guess : bool
-        Add the linearised minimum-torque QP (:func:`solvers.convex.linearised_min_torque`,
+        Add the linearised minimum-torque QP (:func:`solvers.optimal_control.convex.linearised_min_torque`,
         cvxpy) as one more start, named ``"qp"`` (only towards the case's own target).
 
     Notes
@@ -305,7 +305,7 @@ def _solve_nlp(solver, x0, p, lbg, ubg):
 # Certification pieces
 # ---------------------------------------------------------------------------------------------
 def _resimulate(case, tr, x, qT_target, wT_target):
-    """Integrate the optimal torque polynomial with scipy (solvers.dynamics), interval by
+    """Integrate the optimal torque polynomial with scipy (solvers.core.dynamics), interval by
     interval (the torque is discontinuous at mesh points). Returns dict of errors and J."""
     T = case.duration
     ic = float(np.trace(case.inertia) / 3.0)
@@ -380,8 +380,8 @@ def _hermite_simpson(case, tr, x, p, options, backend):
 
 class _BuiltOnce:
     """How :func:`solve_optimum` builds and solves its NLPs: each mesh built once
-    (:mod:`solvers.transcription_lgr`, :mod:`solvers.transcription_hs`), the case data passed as
-    parameters per solve. :mod:`solvers.optimum_baseline` has the same three methods."""
+    (:mod:`solvers.optimal_control.transcription_lgr`, :mod:`solvers.optimal_control.transcription_hs`), the case data passed as
+    parameters per solve. :mod:`benchmark.optimum_baseline` has the same three methods."""
 
     def __init__(self, options):
         self.ipopt = options.ipopt_options()
