@@ -28,7 +28,8 @@ def import_graph(root=ROOT, packages=PACKAGES) -> dict:
     """Module -> the project modules it imports, at any depth (function-level imports too).
 
     Read from the source with :mod:`ast`, so a lazy import inside a function counts: that is
-    where hidden cycles live. ``from pkg import name`` counts as importing ``pkg.name`` when
+    where hidden cycles live; so does a string that is exactly a project module's name (what
+    ``importlib.import_module`` is given, as the command line does for its subcommands). ``from pkg import name`` counts as importing ``pkg.name`` when
     that is a module, else ``pkg``. A module's own ancestor packages are left out: Python
     imports them before the module anyway, so they are not a dependency the code chose.
     """
@@ -54,6 +55,8 @@ def import_graph(root=ROOT, packages=PACKAGES) -> dict:
                 deps.update(subs)
                 if len(subs) < len(node.names):
                     deps.add(target)
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+                deps.add(node.value)  # a module named in a string: importlib.import_module
         ancestors = {".".join(name.split(".")[:i]) for i in range(1, name.count(".") + 1)}
         graph[name] = {d for d in deps if d in files and d != name and d not in ancestors}
     return graph
@@ -90,7 +93,7 @@ def test_the_cycle_finder_finds_a_planted_cycle(tmp_path):
     pkg = tmp_path / "benchmark"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
-    (pkg / "cli.py").write_text("def f():\n    from . import sub\n")
+    (pkg / "cli.py").write_text("def f():\n    importlib.import_module('benchmark.sub')\n")
     (pkg / "sub.py").write_text("def g():\n    from .cli import helper\n")
     graph = import_graph(tmp_path, ("benchmark",))
     assert find_cycle(graph) == ["benchmark.cli", "benchmark.sub", "benchmark.cli"]
