@@ -121,7 +121,7 @@ def aggregate_markdown(spec, tables, counts, with_optimum) -> str:
         metric, by = table["metric"], table["by"]
         heading = f"{metric}, all cases" if by == "all" else f"{metric} by {by}"
         lines += [f"## {heading}", "",
-                  f"| {'cases' if by == 'all' else by} | law | n / cases | "
+                  f"| {'bin' if by == 'all' else by} | law | n / cases | "
                   "median | p90 | worst |",
                   "|---|---|---|---|---|---|"]
         for r in table["rows"]:
