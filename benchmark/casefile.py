@@ -26,20 +26,20 @@ sample period after T reached by a torque-free coast (as in the paper), or as ``
 derives the other (NOTES section 4).
 
 Validation is strict and every failure is an :class:`~benchmark.errors.InputError` naming the
-file and the dotted field (``slew.q0``), so the command line can report it in one line. Checks:
-TOML syntax (line and column); unknown keys (with the nearest valid key suggested); missing
-keys; types and shapes (integers are accepted where floats are expected, booleans are not
-numbers); NaN and infinity; quaternions zero or with norm not within 1e-3 of 1 (those within are
-normalised); inertia not symmetric, not positive definite, or with principal moments violating
-the triangle inequality (unless ``body.allow_unphysical_inertia = true``); non-positive duration or sample period; duration not a whole multiple
-of the sample period; both or neither of ``qT_next`` and ``wT``; names that are not
-``[A-Za-z0-9_-]+``; and boundary data for which no torque-free motion reaches ``qT_next``.
+file and the dotted field (``slew.q0``), so the command line can report it in one line. This
+module checks what belongs to the file: TOML syntax (line and column); unknown keys (with the
+nearest valid key suggested); missing keys; types and shapes (integers are accepted where floats
+are expected, booleans are not numbers); both or neither of ``qT_next`` and ``wT``; names that
+are not ``[A-Za-z0-9_-]+``. The rules of the case itself (finite values, positive times, a whole
+number of samples, a symmetric positive-definite inertia obeying the triangle inequality unless
+``body.allow_unphysical_inertia = true``, the momentum-bias limit, quaternion norms, a reachable
+``qT_next``) are :meth:`Case.build`'s, which every other way of making a case shares; its
+:class:`~solvers.case.CaseError` is reported here on the file's dotted field with its message
+unchanged.
 """
 
 from __future__ import annotations
 
-import difflib
-import itertools
 import math
 import os
 import re
@@ -52,14 +52,16 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-from solvers.attitude import quat_normalize
-from solvers.case import Case
+from solvers.case import QUATERNION_NORM_TOLERANCE, Case, CaseError, canonical_unit_quaternion
+from solvers.names import closest_name, unknown_name_message
 
 from .errors import InputError
 
 __all__ = [
     "load_case",
     "read_toml",
+    "TomlReader",
+    "CASE_FIELD_IN_FILE",
     "case_from_dict",
     "resolve_case",
     "dump_case",
@@ -68,11 +70,6 @@ __all__ = [
     "QUATERNION_NORM_TOLERANCE",
 ]
 
-#: A quaternion in a case file must have ``|norm - 1| <= QUATERNION_NORM_TOLERANCE``.
-QUATERNION_NORM_TOLERANCE = 1e-3
-_SYMMETRY_RTOL = 1e-9  # |I - I^T| <= rtol * max|I|; within it the matrix is symmetrised
-_TRIANGLE_RTOL = 1e-9  # I_i <= I_j + I_k + rtol * (I_1 + I_2 + I_3)
-_MULTIPLE_RTOL = 1e-9  # |T - N dt| <= rtol * T
 _NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
 
 _REPO = Path(__file__).resolve().parent.parent
@@ -80,8 +77,6 @@ _BUILTIN_DIR = _REPO / "cases"
 
 # Key -> required?  Order is the order of the schema (and of dump_case).
 _TOP_KEYS = {"name": True, "description": False, "source": False, "body": True, "slew": True}
-# largest momentum bias per unit of the smallest principal moment (rad/s) accepted
-_MAX_BIAS_RATE = 1.0
 _BODY_KEYS = {"inertia": True, "momentum_bias": False, "allow_unphysical_inertia": False}
 _SLEW_KEYS = {
     "duration": True,
@@ -91,6 +86,14 @@ _SLEW_KEYS = {
     "qT": True,
     "qT_next": False,
     "wT": False,
+}
+#: Where each :class:`~solvers.case.CaseError` field sits in a case file.
+CASE_FIELD_IN_FILE = {
+    "inertia": "body.inertia",
+    "momentum_bias": "body.momentum_bias",
+    "allow_unphysical_inertia": "body.allow_unphysical_inertia",
+    "target": "slew",
+    **{key: f"slew.{key}" for key in _SLEW_KEYS},
 }
 
 
@@ -173,28 +176,44 @@ def case_from_dict(data, path=None) -> Case:
     return _Reader(path).case(data)
 
 
-class _Reader:
-    """Validates one case's data; every error carries the reader's path."""
+class TomlReader:
+    """Checks parsed TOML values (``tomllib`` output) for one file; errors carry the file.
 
-    def __init__(self, path):
+    The one reader of the project's TOML inputs: case files (:func:`case_from_dict`) and sweep
+    specs (:mod:`benchmark.sweep_spec`) subclass it, so a wrong type, an unknown key or a
+    missing one reads the same in both.
+
+    Parameters
+    ----------
+    path : str or os.PathLike or None
+        The file, for the messages.
+    what : str
+        The kind of file ("case file", "sweep spec"), for a top level that is not a table.
+    """
+
+    def __init__(self, path, what="case file"):
         self.path = path
+        self.what = what
 
     def error(self, field, message) -> InputError:
         return InputError(message, path=self.path, field=field)
 
     # -------------------------------------------------------------- structure
-    def table(self, data, field, allowed) -> dict:
+    def table(self, data, field, allowed, what="key") -> dict:
+        """``data`` if it is a table with keys from ``allowed`` (a dict key -> required, or a
+        sequence of optional keys); unknown keys get the nearest valid one suggested."""
         if not isinstance(data, dict):
-            where = field or "case file"
-            raise self.error(field or None, f"{where} must be a table, got {_kind(data)}")
+            raise self.error(field or None, f"{field or self.what} must be a table, got "
+                                            f"{_kind(data)}")
         prefix = f"{field}." if field else ""
         for key in data:
             if key not in allowed:
-                raise self.error(prefix + str(key), "unknown key" + _suggest(str(key), allowed))
-        for key, required in allowed.items():
-            if required and key not in data:
-                what = "table" if key in ("body", "slew") and not field else "key"
-                raise self.error(prefix + key, f"missing required {what}")
+                raise self.error(prefix + str(key), unknown_name_message(str(key), allowed, what))
+        required = allowed.items() if isinstance(allowed, dict) else ()
+        for key, needed in required:
+            if needed and key not in data:
+                kind = "table" if key in ("body", "slew") and not field else "key"
+                raise self.error(prefix + key, f"missing required {kind}")
         return data
 
     # -------------------------------------------------------------- values
@@ -203,16 +222,50 @@ class _Reader:
             raise self.error(field, f"expected a string, got {_kind(value)}")
         return value
 
-    def number(self, value, field, what="a number") -> float:
+    def boolean(self, value, field) -> bool:
+        if not isinstance(value, bool):
+            raise self.error(field, f"expected true or false, got {_kind(value)}")
+        return value
+
+    def integer(self, value, field, minimum=0) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(field, f"expected an integer, got {_kind(value)}")
+        if value < minimum:
+            raise self.error(field, f"must be >= {minimum}, got {value}")
+        return value
+
+    def number(self, value, field, check=None, what="a number") -> float:
+        """A float from a TOML integer or float (booleans are not numbers).
+
+        ``check``: ``None`` (anything, for case data whose rules are :meth:`Case.build`'s),
+        ``"finite"``, ``"positive"`` or ``"nonnegative"`` (both finite too).
+        """
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(field, f"expected {what}, got {_kind(value)}")
         try:
             x = float(value)
         except OverflowError:
             raise self.error(field, f"{value} is too large for a float") from None
+        if check is None:
+            return x
         if not math.isfinite(x):
-            raise self.error(field, f"{_fmt_bad(x)} is not allowed; values must be finite")
+            bad = "NaN" if math.isnan(x) else ("infinity" if x > 0 else "-infinity")
+            raise self.error(field, f"{bad} is not allowed; values must be finite")
+        if check == "positive" and not x > 0:
+            raise self.error(field, f"must be positive, got {x:g}")
+        if check == "nonnegative" and not x >= 0:
+            raise self.error(field, f"must be >= 0, got {x:g}")
         return x
+
+    def pair(self, value, field, check="finite"):
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.error(field, f"expected [lo, hi] (an array of 2 numbers), got "
+                                    f"{_kind(value)}")
+        return tuple(self.number(v, f"{field}[{i}]", check) for i, v in enumerate(value))
+
+
+class _Reader(TomlReader):
+    """Reads one case file's data into :meth:`Case.build`'s arguments."""
 
     def vector(self, value, field, n, what) -> np.ndarray:
         if not isinstance(value, list):
@@ -229,28 +282,10 @@ class _Reader:
                 out[i] = float(item)
             except OverflowError:
                 raise self.error(field, f"element {i} ({item}) is too large for a float") from None
-            if not math.isfinite(out[i]):
-                raise self.error(field, f"element {i} is {_fmt_bad(out[i])}; values must be "
-                                        "finite")
         return out
 
-    def quaternion(self, value, field) -> np.ndarray:
-        q = self.vector(value, field, 4, "a quaternion [x, y, z, w]")
-        norm = float(np.linalg.norm(q))
-        if norm == 0.0:
-            raise self.error(field, "quaternion is all zeros")
-        if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
-            raise self.error(field, f"quaternion norm {norm:.3g} is not within "
-                                    f"{QUATERNION_NORM_TOLERANCE:g} of 1")
-        return canonical_unit_quaternion(q)
-
-    def positive(self, value, field, unit="s") -> float:
-        x = self.number(value, field)
-        if x <= 0.0:
-            raise self.error(field, f"must be positive, got {x:g} {unit}")
-        return x
-
-    def inertia(self, value, field, allow_unphysical=False) -> np.ndarray:
+    def inertia(self, value, field):
+        """Three moments or a 3x3 matrix of numbers; its physics is :meth:`Case.build`'s."""
         shape_msg = "expected 3 principal moments or a 3x3 matrix (kg m^2)"
         if not isinstance(value, list):
             raise self.error(field, f"{shape_msg}, got {_kind(value)}")
@@ -260,39 +295,10 @@ class _Reader:
                 if len(row) != 3:
                     raise self.error(field, f"{shape_msg}; row {i} has {len(row)} elements")
                 rows.append(self.vector(row, field, 3, f"row {i} of the inertia matrix"))
-            matrix = np.array(rows)
-            scale = float(np.max(np.abs(matrix)))
-            asym = np.abs(matrix - matrix.T)
-            if float(np.max(asym)) > _SYMMETRY_RTOL * scale:
-                i, j = np.unravel_index(int(np.argmax(asym)), asym.shape)
-                raise self.error(field, f"inertia matrix is not symmetric: [{i}][{j}] = "
-                                        f"{matrix[i, j]:g} but [{j}][{i}] = {matrix[j, i]:g}")
-            matrix = 0.5 * (matrix + matrix.T)
-            moments = np.linalg.eigvalsh(matrix)
-            if np.min(moments) <= 0.0:
-                raise self.error(field, "inertia matrix is not positive definite (principal "
-                                        f"moments {_fmt_list(moments)})")
-            result = matrix
-        elif any(isinstance(row, list) for row in value):
+            return np.array(rows)
+        if any(isinstance(row, list) for row in value):
             raise self.error(field, shape_msg)
-        else:
-            moments = self.vector(value, field, 3, "3 principal moments")
-            if np.min(moments) <= 0.0:
-                raise self.error(field, "inertia is not positive definite: principal moments "
-                                        f"must be positive, got {_fmt_list(moments)}")
-            result = moments
-        total = float(np.sum(moments))
-        for k in range(3):
-            others = total - moments[k]
-            if moments[k] > others + _TRIANGLE_RTOL * total and not allow_unphysical:
-                a, b = (moments[j] for j in range(3) if j != k)
-                raise self.error(
-                    field,
-                    f"principal moments {_fmt_list(moments)} violate the triangle inequality "
-                    f"({moments[k]:g} > {a:g} + {b:g}); no rigid body has them (set "
-                    "body.allow_unphysical_inertia = true to run it anyway, as paper-3 does)",
-                )
-        return result
+        return self.vector(value, field, 3, "3 principal moments")
 
     # -------------------------------------------------------------- the case
     def case(self, data) -> Case:
@@ -305,35 +311,20 @@ class _Reader:
         source = self.string(data.get("source", ""), "source")
 
         body = self.table(data["body"], "body", _BODY_KEYS)
-        allow = body.get("allow_unphysical_inertia", False)
-        if not isinstance(allow, bool):
-            raise self.error("body.allow_unphysical_inertia",
-                             f"expected true or false, got {_kind(allow)}")
-        inertia = self.inertia(body["inertia"], "body.inertia", allow_unphysical=allow)
+        allow = self.boolean(body.get("allow_unphysical_inertia", False),
+                             "body.allow_unphysical_inertia")
+        inertia = self.inertia(body["inertia"], "body.inertia")
         bias = None
         if "momentum_bias" in body:
             bias = self.vector(body["momentum_bias"], "body.momentum_bias", 3,
                                "a momentum bias [hx, hy, hz] (N m s)")
-            moments = np.linalg.eigvalsh(np.diag(inertia) if inertia.ndim == 1 else inertia)
-            nutation = float(np.linalg.norm(bias) / np.min(moments))
-            if nutation > _MAX_BIAS_RATE:
-                # the torque-free coasts that define q(-dt) and qT_next would need millions of
-                # steps; no spacecraft has a wheel bias this large for its inertia
-                raise self.error("body.momentum_bias",
-                                 f"|h|/I_min = {nutation:.3g} rad/s exceeds {_MAX_BIAS_RATE:g} "
-                                 "rad/s: the bias would spin the body faster than any slew "
-                                 "(check the units: N m s)")
 
         slew = self.table(data["slew"], "slew", _SLEW_KEYS)
-        duration = self.positive(slew["duration"], "slew.duration")
-        sample_period = self.positive(slew["sample_period"], "slew.sample_period")
-        n = round(duration / sample_period)
-        if n < 1 or abs(duration - n * sample_period) > _MULTIPLE_RTOL * duration:
-            raise self.error("slew.duration", f"duration {duration:g} s is not a whole multiple "
-                                              f"of sample_period {sample_period:g} s")
-        q0 = self.quaternion(slew["q0"], "slew.q0")
+        duration = self.number(slew["duration"], "slew.duration")
+        sample_period = self.number(slew["sample_period"], "slew.sample_period")
+        q0 = self.vector(slew["q0"], "slew.q0", 4, "a quaternion [x, y, z, w]")
         w0 = np.radians(self.vector(slew["w0"], "slew.w0", 3, "a body rate (deg/s)"))
-        qT = self.quaternion(slew["qT"], "slew.qT")
+        qT = self.vector(slew["qT"], "slew.qT", 4, "a quaternion [x, y, z, w]")
         has_next, has_rate = "qT_next" in slew, "wT" in slew
         if has_next and has_rate:
             raise self.error("slew", "give exactly one of 'qT_next' and 'wT', not both")
@@ -342,17 +333,19 @@ class _Reader:
                                      "T + sample_period) or 'wT' (deg/s)")
         target = {}
         if has_next:
-            target["qT_next"] = self.quaternion(slew["qT_next"], "slew.qT_next")
+            target["qT_next"] = self.vector(slew["qT_next"], "slew.qT_next", 4,
+                                            "a quaternion [x, y, z, w]")
         else:
             target["wT"] = np.radians(self.vector(slew["wT"], "slew.wT", 3,
                                                   "a body rate (deg/s)"))
         try:
             return Case.build(
                 name, inertia, duration, sample_period, q0, w0, qT, momentum_bias=bias,
-                description=description, source=source, **target,
+                description=description, source=source, allow_unphysical_inertia=allow,
+                **target,
             )
-        except ValueError as exc:
-            raise self.error("slew.qT_next" if has_next else "slew", str(exc)) from None
+        except CaseError as exc:
+            raise self.error(CASE_FIELD_IN_FILE.get(exc.field, exc.field), exc.message) from None
 
 
 def _kind(value) -> str:
@@ -370,23 +363,6 @@ def _kind(value) -> str:
     if isinstance(value, dict):
         return "a table"
     return f"a {type(value).__name__.replace('_', '-')}"  # date, time, datetime
-
-
-def _suggest(key: str, allowed) -> str:
-    """``"; did you mean 'qT'?"`` for the nearest valid key (case-insensitive), else the list."""
-    by_lower = {k.lower(): k for k in allowed}
-    close = difflib.get_close_matches(key.lower(), list(by_lower), n=1, cutoff=0.6)
-    if close:
-        return f"; did you mean {by_lower[close[0]]!r}?"
-    return "; valid keys: " + ", ".join(allowed)
-
-
-def _fmt_bad(x: float) -> str:
-    return "NaN" if math.isnan(x) else ("infinity" if x > 0 else "-infinity")
-
-
-def _fmt_list(values) -> str:
-    return ", ".join(f"{float(v):g}" for v in values)
 
 
 # ------------------------------------------------------------------------------------------
@@ -433,10 +409,8 @@ def resolve_case(arg) -> Path:
     names = builtin_case_names()
     local = sorted(p.stem for p in Path("cases").glob("*.toml")) if Path("cases").is_dir() else []
     local = [n for n in local if n not in names]
-    hint = ""
-    close = difflib.get_close_matches(text, names + local, n=1)
-    if close:
-        hint = f"; did you mean {close[0]!r}?"
+    close = closest_name(text, names + local)
+    hint = f"; did you mean {close!r}?" if close is not None else ""
     listing = ("built-in cases: " + ", ".join(names)) if names else "no built-in cases installed"
     if local:
         listing += "; in ./cases: " + ", ".join(local)
@@ -492,8 +466,8 @@ def dump_case(case: Case) -> str:
         "[body]",
         f"inertia = {inertia_text}  # {inertia_comment}",
         f"momentum_bias = {_toml_array(case.momentum_bias)}  # N m s, body axes",
-        *(["allow_unphysical_inertia = true  # principal moments violate the triangle "
-           "inequality"] if _violates_triangle(inertia) else []),
+        *(["allow_unphysical_inertia = true  # accept principal moments that violate the "
+           "triangle inequality"] if case.allow_unphysical_inertia else []),
         "",
         "[slew]",
         f"duration = {_toml_float(case.duration)}  # s",
@@ -508,11 +482,6 @@ def dump_case(case: Case) -> str:
     else:
         lines.append(f"wT = {_toml_array(_deg_for_file(case.wT))}  # deg/s, body axes")
     return "\n".join(lines) + "\n"
-
-
-def _violates_triangle(inertia) -> bool:
-    moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-    return bool(np.any(moments > moments.sum() - moments + _TRIANGLE_RTOL * moments.sum()))
 
 
 def _toml_float(x) -> str:
@@ -543,39 +512,6 @@ def _toml_string(text: str) -> str:
         else:
             out.append(ch)
     return '"' + "".join(out) + '"'
-
-
-def canonical_unit_quaternion(q) -> np.ndarray:
-    """``q`` normalised to a float vector that normalisation leaves exactly unchanged.
-
-    ``q / |q|`` in floating point is not idempotent: normalising a normalised quaternion moves
-    it by an ulp about a third of the time, so a case written to a file and read back (and
-    normalised again by ``Case.build``) would change its :attr:`Case.sha256`, and so would
-    ``Case.build(..., case.q0, ...)``. This returns ``q / |q|`` if that is a fixed point of
-    normalisation, else the first fixed point among its neighbours within 2 ulp per component
-    (nearest first; one practically always exists). The case-file loader and
-    :mod:`benchmark.random_cases` pass every quaternion through it before ``Case.build``, which
-    then leaves it unchanged.
-
-    Parameters
-    ----------
-    q : array_like, shape (4,)
-        Non-zero quaternion ``[x, y, z, w]``.
-
-    Returns
-    -------
-    ndarray, shape (4,)
-        Within a few ulp of ``q / |q|``; ``quat_normalize`` of it is itself.
-    """
-    unit = quat_normalize(np.asarray(q, dtype=float))
-    candidates = unit + _ULP_STEPS * np.spacing(np.abs(unit))
-    fixed = np.all(quat_normalize(candidates) == candidates, axis=1)
-    return candidates[int(np.argmax(fixed))].copy() if fixed.any() else unit
-
-
-# Neighbours of a unit quaternion, +-2 ulp per component, nearest first (the first is zero).
-_ULP_STEPS = np.array(sorted(itertools.product(range(-2, 3), repeat=4),
-                             key=lambda s: sum(map(abs, s))), dtype=float)
 
 
 def _deg_for_file(w_rad) -> np.ndarray:

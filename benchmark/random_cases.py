@@ -10,9 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from solvers.attitude import quat_from_rotvec, quat_multiply
-from solvers.case import Case
-
-from .casefile import canonical_unit_quaternion
+from solvers.case import Case, canonical_unit_quaternion
 
 __all__ = ["random_cases", "random_case"]
 
@@ -128,14 +126,8 @@ def random_case(
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
         raise ValueError(f"index must be a non-negative integer, got {index!r}")
+    # duration and sample_period obey the case's rules, checked by Case.build
     duration, sample_period = float(duration), float(sample_period)
-    if not (np.isfinite(duration) and np.isfinite(sample_period)
-            and duration > 0 and sample_period > 0):
-        raise ValueError("duration and sample_period must be positive and finite")
-    steps = round(duration / sample_period)
-    if steps < 1 or abs(duration - steps * sample_period) > 1e-9 * duration:
-        raise ValueError(f"duration {duration:g} is not a whole multiple of sample_period "
-                         f"{sample_period:g}")
     lo, hi = (float(v) for v in inertia_range)
     if not (np.isfinite(hi) and 0 < lo <= hi):
         raise ValueError(f"inertia_range must satisfy 0 < lo <= hi, got {inertia_range!r}")
@@ -153,26 +145,15 @@ def random_case(
 
     rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(index),)))
 
-    # inertia
-    if spherical:
-        moments = np.full(3, rng.uniform(lo, hi))
-    else:
-        for _ in range(_MAX_INERTIA_DRAWS):
-            moments = rng.uniform(lo, hi, size=3)
-            if np.all(2.0 * moments <= np.sum(moments)):  # Ik <= Ii + Ij for every k
-                break
-        else:  # pragma: no cover - acceptance probability is >= 1/2 for any 0 < lo <= hi
-            raise RuntimeError("could not draw principal moments satisfying the triangle "
-                               "inequality")
+    moments = _draw_moments(rng, lo, hi, spherical)
 
-    # attitudes, normalised as the case-file loader does (so dump_case round-trips exactly)
+    # attitudes normalised as Case.build does (so dump_case round-trips exactly)
     q0 = canonical_unit_quaternion(rng.standard_normal(4))
     if slew_angle_range_deg is None:
         qT = canonical_unit_quaternion(rng.standard_normal(4))
     else:
         angle = np.radians(rng.uniform(a_lo, a_hi))
-        qT = canonical_unit_quaternion(
-            quat_multiply(q0, quat_from_rotvec(angle * _unit_vector(rng))))
+        qT = quat_multiply(q0, quat_from_rotvec(angle * _unit_vector(rng)))
 
     # rates, drawn in deg/s like a case file
     w0_deg = rng.uniform(0.0, max_rate) * _unit_vector(rng)
@@ -198,6 +179,19 @@ def random_case(
         description=f"random case {int(index)} of seed {int(seed)}",
         source=f"benchmark.random_cases.random_case({int(seed)}, {int(index)}, {options})",
     )
+
+
+def _draw_moments(rng, lo, hi, spherical) -> np.ndarray:
+    """Principal moments uniform on the part of ``[lo, hi]**3`` obeying the triangle inequality
+    (rejection sampling), or one moment for all three axes of a spherical body."""
+    if spherical:
+        return np.full(3, rng.uniform(lo, hi))
+    for _ in range(_MAX_INERTIA_DRAWS):
+        moments = rng.uniform(lo, hi, size=3)
+        if np.all(2.0 * moments <= np.sum(moments)):  # Ik <= Ii + Ij for every k
+            return moments
+    # pragma: no cover - acceptance probability is >= 1/2 for any 0 < lo <= hi
+    raise RuntimeError("could not draw principal moments satisfying the triangle inequality")
 
 
 def _unit_vector(rng) -> np.ndarray:

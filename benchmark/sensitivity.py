@@ -11,12 +11,14 @@ options.
 Parameters (the grid is data, :data:`PARAMS`):
 
 ``dt``           sample period (s), through :meth:`Case.with_sample_period`: (qT, wT) stay fixed
-                 and qT_next is recomputed for each dt (NOTES section 4), so every dt aims at the
-                 same target state. T must be a whole multiple of dt.
+                 and qT_next is recomputed for each dt, so every dt aims at the same target
+                 state. T must be a whole multiple of dt.
 ``w0_scale``     multiplies the initial body rate w0 (>= 0).
-``asymmetry``    a in [0, 1): principal inertia ``I_c diag(1 + a, 1, 1 - a)`` with ``I_c`` the
-                 base case's trace/3 (a <= 0.5 satisfies the triangle inequality; beyond, the
-                 body is unphysical and flagged ``physical = false``).
+``asymmetry``    a >= 0: principal inertia ``I_c diag(1 + a, 1, 1 - a)`` with ``I_c`` the
+                 base case's trace/3 (:func:`solvers.case.asymmetric_inertia`, the family of the
+                 sweep grid). The triangle inequality limits it to a <= 0.5 unless the base case
+                 allows unphysical inertia (paper-3 does); the column ``physical`` says whether
+                 the body obeys it.
 ``duration``     slew time T (s), a whole multiple of dt; (qT, wT) kept.
 ``slew_angle``   eigen-angle (deg, in (0, 360)) of q0^-1 qT about the base case's eigen-axis;
                  wT kept.
@@ -26,6 +28,10 @@ Parameters (the grid is data, :data:`PARAMS`):
 
 The optimum does not depend on dt or on the measurement noise, so for those two parameters it
 is solved once for the base case and reused (only ``gap_matched`` needs a solve per run).
+Every varied case is made by :meth:`Case.with_changes` (or :meth:`Case.with_sample_period`)
+and obeys the case's rules (:mod:`solvers.case`); a value that breaks one is reported with the
+case's own message, the same as a case file would get.
+
 Conventions: angles in degrees, rates deg/s, J_M in N^2 m^2 s (NOTES section 2).
 """
 
@@ -39,6 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from solvers.attitude import quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
+from solvers.case import CaseError, asymmetric_inertia, satisfies_triangle_inequality
+from solvers.names import unknown_name_message
 
 from .errors import InputError
 from .io import atomic_write_text, provenance, write_csv, write_json
@@ -59,39 +67,32 @@ METRICS = ("J_M", "gap", "gap_matched", "err_T_deg", "err_T_next_deg", "rate_err
            "peak_torque", "Jr")
 
 
-def _whole_multiple(T, dt):
-    n = T / dt
-    return abs(n - round(n)) <= 1e-9 * max(1.0, n) and round(n) >= 1
-
-
 def vary_case(case, param, value):
     """The base ``case`` with ``param`` set to ``value`` (see the module docstring).
 
-    Raises :class:`InputError` (field ``--values``) for a value the parameter cannot take.
+    Raises :class:`InputError` (field ``--values``) for a value the parameter cannot take; when
+    the varied case breaks a rule of :meth:`Case.build`, the message is the case's own,
+    prefixed with ``<param> = <value>: ``.
     """
     bad = lambda msg: InputError(f"{param} = {value!r}: {msg}", field="--values")  # noqa: E731
     if not math.isfinite(value):
         raise bad("values must be finite")
+    try:
+        return _varied(case, param, value, bad)
+    except CaseError as exc:
+        raise bad(exc.message) from None
+
+
+def _varied(case, param, value, bad):
     if param == "dt":
-        if not value > 0:
-            raise bad("the sample period must be > 0")
-        if not _whole_multiple(case.duration, value):
-            raise bad(f"T = {case.duration:g} s is not a whole multiple of dt")
         return case.with_sample_period(value)
     if param == "w0_scale":
         if value < 0:
             raise bad("must be >= 0")
         return case.with_changes(w0=np.asarray(case.w0) * value)
     if param == "asymmetry":
-        if not 0 <= value < 1:
-            raise bad("must lie in [0, 1)")
-        ic = float(np.trace(case.inertia)) / 3.0
-        return case.with_changes(inertia=ic * np.array([1 + value, 1.0, 1 - value]))
+        return case.with_changes(inertia=asymmetric_inertia(case.inertia, value))
     if param == "duration":
-        if not value > 0:
-            raise bad("must be > 0")
-        if not _whole_multiple(value, case.sample_period):
-            raise bad(f"not a whole multiple of dt = {case.sample_period:g} s")
         return case.with_changes(duration=value)
     if param == "slew_angle":
         if not 0 < value < 360:
@@ -104,15 +105,12 @@ def vary_case(case, param, value):
     if param == "bias":
         if value < 0:
             raise bad("the bias magnitude must be >= 0")
-        i_min = float(np.min(np.linalg.eigvalsh(case.inertia)))
-        if value / i_min > 1.0:  # same limit as the case-file loader (benchmark.casefile)
-            raise bad(f"|h|/I_min = {value / i_min:.3g} rad/s exceeds 1 rad/s (units: N m s)")
         return case.with_changes(momentum_bias=value * np.ones(3) / np.sqrt(3.0))
     if param == "noise_arcsec":
         if value < 0:
             raise bad("must be >= 0")
         return case
-    raise InputError(f"unknown parameter {param!r}; valid: {', '.join(PARAMS)}", field="--param")
+    raise InputError(unknown_name_message(param, PARAMS, "parameter"), field="--param")
 
 
 def _mean_std(values):
@@ -131,8 +129,7 @@ def run_study(base, param, values, options, draws=5, progress=None):
     from .run import run_case
 
     if param not in PARAMS:
-        raise InputError(f"unknown parameter {param!r}; valid: {', '.join(PARAMS)}",
-                         field="--param")
+        raise InputError(unknown_name_message(param, PARAMS, "parameter"), field="--param")
     if param == "noise_arcsec" and draws < 1:
         raise InputError("must be >= 1", field="--draws")
     cases = [(v, vary_case(base, param, v)) for v in values]  # validate every value first
@@ -166,7 +163,7 @@ def run_study(base, param, values, options, draws=5, progress=None):
                    "status": ",".join(sorted({m["status"] for m in ms})), "draws": len(ms),
                    "J_opt": optimum_J}
             if param == "asymmetry":
-                row["physical"] = bool(value <= 0.5)
+                row["physical"] = satisfies_triangle_inequality(case.inertia)
             for key in METRICS:
                 mean, std = _mean_std([m.get(key) for m in ms])
                 row[key] = mean
@@ -262,7 +259,7 @@ def _cmd(args):
 
     base = load_case(resolve_case(args.case))
     if args.param not in PARAMS:
-        raise InputError(f"unknown parameter {args.param!r}; valid: {', '.join(PARAMS)}",
+        raise InputError(unknown_name_message(args.param, PARAMS, "parameter"),
                          field="--param")
     values = _parse_values(args.values)
     if args.draws < 1:

@@ -25,7 +25,7 @@ nothing else; ``[grid]`` and ``[random]`` are mutually exclusive, exactly one is
     w0_scale = [0.0, 1.0, 2.0]       # w0 := scale * base w0
     wT_scale = [1.0]                 # wT := scale * base wT
     inertia_scale = [1.0, 10.0]      # inertia := scale * base inertia
-    inertia_asymmetry = [0.0, 0.3]   # a in [0, 0.5]: inertia := tr(I)/3 diag(1 + a, 1, 1 - a)
+    inertia_asymmetry = [0.0, 0.3]   # a >= 0: inertia := tr(I)/3 diag(1 + a, 1, 1 - a)
 
     # or a seeded random family (the arguments of benchmark.random_cases.random_cases)
     [random]
@@ -55,6 +55,12 @@ Command-line flags do not override the spec (the spec is the record of what was 
 command adds only where and how: ``--out``, ``--workers``, ``--dask``, ``--cache-dir``,
 ``--no-cache``, ``--retry-failed``, ``--no-progress``.
 
+Every grid case is made by :meth:`Case.with_changes` and obeys the case's rules
+(:mod:`solvers.case`): each duration a whole number of each sample period, an inertia that
+obeys the triangle inequality (so ``inertia_asymmetry <= 0.5``, unless the base case allows
+unphysical inertia), the momentum-bias limit. A grid point that breaks one is reported with the
+case's message on the value that made it (``grid.parameters.sample_period[1]``).
+
 Aggregate bins: for a grid each parameter's values are its bins; ``slew_angle_deg`` (every case)
 is binned by ``aggregate.bins`` or by default edges 0, 45, 90, 135, 180 deg.
 
@@ -65,15 +71,16 @@ field, unknown names with the nearest valid one suggested and the valid ones lis
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
 import itertools
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 
+from solvers.case import CaseError, asymmetric_inertia
+
+from .casefile import TomlReader, _kind, load_case, read_toml, resolve_case
 from .errors import InputError
 
 __all__ = ["SweepSpec", "SweepCase", "load_spec", "spec_from_dict", "GRID_PARAMETERS",
@@ -82,14 +89,13 @@ __all__ = ["SweepSpec", "SweepCase", "load_spec", "spec_from_dict", "GRID_PARAME
 #: Grid parameters, in the order they are applied to the base case, with their checks.
 GRID_PARAMETERS = {
     "inertia_scale": "positive",
-    "inertia_asymmetry": "asymmetry",
-    "w0_scale": "real",
-    "wT_scale": "real",
+    "inertia_asymmetry": "nonnegative",
+    "w0_scale": "finite",
+    "wT_scale": "finite",
     "duration": "positive",
     "sample_period": "positive",
 }
 DEFAULT_SLEW_ANGLE_EDGES = (0.0, 45.0, 90.0, 135.0, 180.0)
-_MULTIPLE_RTOL = 1e-9
 _TOP_KEYS = ("name", "description", "laws", "options", "grid", "random", "aggregate")
 _OPTION_KEYS = ("optimum", "max_solve_seconds", "noise_arcsec", "seed", "matched_gap",
                 "optimum_options")
@@ -131,8 +137,6 @@ class SweepSpec:
 # ------------------------------------------------------------------------------------------
 def load_spec(path) -> SweepSpec:
     """Read and validate a sweep spec file (see the module docstring)."""
-    from .casefile import read_toml
-
     return spec_from_dict(read_toml(path, "sweep spec"), path=path)
 
 
@@ -141,76 +145,18 @@ def spec_from_dict(data, path=None) -> SweepSpec:
     return _SpecReader(path).spec(data)
 
 
-def _kind(value) -> str:
-    from .casefile import _kind as kind
+class _SpecReader(TomlReader):
+    """Reads one sweep spec; the value checks are the case-file reader's (one TOML reader)."""
 
-    return kind(value)
-
-
-def _suggest(key, allowed) -> str:
-    close = difflib.get_close_matches(key.lower(), [a.lower() for a in allowed], n=1,
-                                      cutoff=0.6)
-    hint = ""
-    if close:
-        hint = f"; did you mean {next(a for a in allowed if a.lower() == close[0])!r}?"
-    return f"{hint} (valid: {', '.join(allowed)})"
-
-
-class _SpecReader:
     def __init__(self, path):
-        self.path = path
+        super().__init__(path, "sweep spec")
 
-    def error(self, field, message):
-        return InputError(message, path=self.path, field=field)
+    def table(self, value, field, allowed, what=None):
+        what = what or ("parameter" if field == "grid.parameters" else "key")
+        return super().table(value, field, allowed, what)
 
-    def table(self, value, field, allowed):
-        if not isinstance(value, dict):
-            raise self.error(field or None, f"{field or 'sweep spec'} must be a table, got "
-                                            f"{_kind(value)}")
-        for key in value:
-            if key not in allowed:
-                what = "parameter" if field == "grid.parameters" else "key"
-                raise self.error(f"{field}.{key}" if field else key,
-                                 f"unknown {what} {key!r}" + _suggest(key, allowed))
-        return value
-
-    def number(self, value, field, check="real"):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(field, f"expected a number, got {_kind(value)}")
-        x = float(value)
-        if not math.isfinite(x):
-            raise self.error(field, "values must be finite")
-        if check == "positive" and not x > 0:
-            raise self.error(field, f"must be positive, got {x:g}")
-        if check == "nonnegative" and not x >= 0:
-            raise self.error(field, f"must be >= 0, got {x:g}")
-        if check == "asymmetry" and not 0.0 <= x <= 0.5:
-            raise self.error(field, f"inertia_asymmetry must be in [0, 0.5] (the triangle "
-                                    f"inequality), got {x:g}")
-        return x
-
-    def integer(self, value, field, minimum=0):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(field, f"expected an integer, got {_kind(value)}")
-        if value < minimum:
-            raise self.error(field, f"must be >= {minimum}, got {value}")
-        return value
-
-    def boolean(self, value, field):
-        if not isinstance(value, bool):
-            raise self.error(field, f"expected true or false, got {_kind(value)}")
-        return value
-
-    def string(self, value, field):
-        if not isinstance(value, str):
-            raise self.error(field, f"expected a string, got {_kind(value)}")
-        return value
-
-    def pair(self, value, field):
-        if not isinstance(value, list) or len(value) != 2:
-            raise self.error(field, f"expected [lo, hi] (an array of 2 numbers), got "
-                                    f"{_kind(value)}")
-        return tuple(self.number(v, f"{field}[{i}]") for i, v in enumerate(value))
+    def number(self, value, field, check="finite", what="a number"):
+        return super().number(value, field, check, what)
 
     # ------------------------------------------------------------------ top level
     def spec(self, data):
@@ -307,8 +253,6 @@ class _SpecReader:
 
     # ------------------------------------------------------------------ families
     def base_case(self, value):
-        from .casefile import load_case, resolve_case
-
         text = self.string(value, "grid.base")
         path = resolve_case(text) if not (text.endswith(".toml") or "/" in text) else Path(text)
         if not path.is_absolute() and self.path is not None and (text.endswith(".toml")
@@ -352,21 +296,14 @@ class _SpecReader:
             values[key] = vals
         names = list(values)
         combos = list(itertools.product(*(values[k] for k in names)))
-        # consistency: every duration a whole multiple of every sample period
-        durations = values.get("duration", [base.duration])
-        periods = values.get("sample_period", [base.sample_period])
-        for T in durations:
-            for dt in periods:
-                n = round(T / dt)
-                if n < 1 or abs(T - n * dt) > _MULTIPLE_RTOL * T:
-                    field = "grid.parameters." + ("sample_period" if "sample_period" in values
-                                                  else "duration")
-                    raise self.error(field, f"inconsistent grid: duration {T:g} s is not a "
-                                            f"whole multiple of sample_period {dt:g} s")
         cases = []
         for index, combo in enumerate(combos):
             setting = dict(zip(names, combo))
-            cases.append(SweepCase(index, setting, apply_parameters(base, setting)))
+            try:
+                case = apply_parameters(base, setting)
+            except CaseError as exc:  # the case's own rules, reported on the value that broke it
+                raise self.error(_grid_field(exc.field, setting, values), exc.message) from None
+            cases.append(SweepCase(index, setting, case))
         return names, cases
 
     def random(self, value):
@@ -399,12 +336,15 @@ class _SpecReader:
                 kwargs["slew_angle_range_deg"] = self.pair(raw, f + "slew_angle_range_deg")
         if "spherical" in value:
             kwargs["spherical"] = self.boolean(value["spherical"], f + "spherical")
-        try:
-            random_case(seed, 0, **kwargs)
-        except ValueError as exc:
-            raise self.error("random", str(exc)) from None
-        cases = [SweepCase(i, {"seed": seed, "index": i}, random_case(seed, i, **kwargs))
-                 for i in range(n)]
+        cases = []
+        for i in range(n):
+            try:
+                case = random_case(seed, i, **kwargs)
+            except CaseError as exc:  # the case's own rules: the same message as a case file
+                raise self.error("random", exc.message) from None
+            except ValueError as exc:  # the generator's arguments
+                raise self.error("random", str(exc)) from None
+            cases.append(SweepCase(i, {"seed": seed, "index": i}, case))
         return ["seed", "index"], cases
 
     def aggregate(self, value, parameters):
@@ -425,6 +365,28 @@ class _SpecReader:
         return out
 
 
+# The grid parameters that can set each Case field, most specific first.
+_PARAMETERS_OF_FIELD = {
+    "inertia": ("inertia_asymmetry", "inertia_scale"),
+    "momentum_bias": ("inertia_scale", "inertia_asymmetry"),
+    "duration": ("sample_period", "duration"),
+    "sample_period": ("sample_period", "duration"),
+    "w0": ("w0_scale",),
+    "wT": ("wT_scale",),
+    "qT_next": ("wT_scale", "sample_period", "inertia_asymmetry", "inertia_scale"),
+}
+
+
+def _grid_field(case_field, setting, values):
+    """``grid.parameters.<param>[i]``: the value, in the spec, of the grid point whose case
+    broke a rule of :meth:`Case.build` on ``case_field``; ``grid.base`` if no parameter sets
+    that field."""
+    for param in _PARAMETERS_OF_FIELD.get(case_field, ()):
+        if param in setting:
+            return f"grid.parameters.{param}[{values[param].index(setting[param])}]"
+    return "grid.base"
+
+
 def apply_parameters(base, setting):
     """The base case with grid parameter values applied (see the module docstring)."""
     inertia = np.array(base.inertia)
@@ -433,8 +395,7 @@ def apply_parameters(base, setting):
     if "inertia_scale" in setting:
         inertia = inertia * setting["inertia_scale"]
     if "inertia_asymmetry" in setting:
-        a = setting["inertia_asymmetry"]
-        inertia = np.trace(inertia) / 3.0 * np.diag([1.0 + a, 1.0, 1.0 - a])
+        inertia = asymmetric_inertia(inertia, setting["inertia_asymmetry"])
     if "w0_scale" in setting:
         w0 = w0 * setting["w0_scale"]
     if "wT_scale" in setting:

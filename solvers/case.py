@@ -13,13 +13,40 @@ the other is derived (NOTES section 4) and ``target_given`` records which. The l
 (qT, qT_next); the osculating law and the optimum use (qT, wT). Changing the sample period with
 :meth:`Case.with_sample_period` keeps (qT, wT) fixed and recomputes qT_next, which is the only
 way to compare laws at different dt without silently changing the target rate.
+
+The rules every case obeys live here, in :meth:`Case.build`, and nowhere else: a case file, a
+sweep grid, a random family, a sensitivity study, :meth:`Case.with_sample_period`,
+:meth:`Case.with_changes` and library code all get the same checks and the same messages. A
+violation raises :class:`CaseError` (a ``ValueError``) naming the offending field of the case;
+front ends translate it into their own terms (``error: <file>: <field>: <what>``).
+
+The rules:
+
+* every number finite; arrays of the documented shapes;
+* ``duration`` and ``sample_period`` positive, T a whole number N >= 1 of sample periods
+  (``|T - N dt| <= 1e-9 T``, so 0.3 s of 0.1 s periods is three samples);
+* ``inertia`` symmetric (within 1e-9 of its largest element; then symmetrised) and positive
+  definite; its principal moments satisfy the triangle inequality ``I_k <= I_i + I_j`` (within
+  1e-9 of their sum) unless ``allow_unphysical_inertia`` is true (the paper's case 3 is such
+  a body: Euler's equations are still well defined);
+* the momentum bias at most 1 rad/s per unit of the smallest principal moment,
+  ``|h| / I_min <= 1 rad/s``: a larger bias spins the body faster than any slew, and the
+  torque-free coasts that define q(-dt) and qT_next would need millions of steps;
+* quaternions non-zero with ``|norm - 1| <= 1e-3`` (:data:`QUATERNION_NORM_TOLERANCE`);
+  within that they are normalised to the float vector that normalisation leaves unchanged
+  (:func:`canonical_unit_quaternion`), so the :attr:`Case.sha256` of a case built in code, of
+  the same case written to a file and read back, and of a copy made by :meth:`with_changes` are
+  the same;
+* exactly one of ``qT_next`` and ``wT``, and a ``qT_next`` that a torque-free motion reaches.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import json
+import math
 from functools import cached_property
 
 import numpy as np
@@ -27,11 +54,232 @@ import numpy as np
 from .attitude import eigen_angle, quat_normalize
 from .dynamics import implied_target_rate, propagate_torque_free
 
-__all__ = ["Case"]
+__all__ = [
+    "Case",
+    "CaseError",
+    "canonical_unit_quaternion",
+    "principal_moments",
+    "satisfies_triangle_inequality",
+    "asymmetric_inertia",
+    "QUATERNION_NORM_TOLERANCE",
+    "MAX_BIAS_RATE",
+]
+
+#: A quaternion given to a case must have ``|norm - 1| <= QUATERNION_NORM_TOLERANCE``.
+QUATERNION_NORM_TOLERANCE = 1e-3
+#: Largest momentum bias per unit of the smallest principal moment, ``|h| / I_min`` (rad/s).
+MAX_BIAS_RATE = 1.0
+_SYMMETRY_RTOL = 1e-9  # |I - I^T| <= rtol * max|I|; within it the matrix is symmetrised
+_TRIANGLE_RTOL = 1e-9  # I_k <= I_i + I_j + rtol * (I_1 + I_2 + I_3): thin rods and plates pass
+_MULTIPLE_RTOL = 1e-9  # |T - N dt| <= rtol * T
 
 
-def _frozen_array(values, shape) -> np.ndarray:
-    arr = np.array(values, dtype=float).reshape(shape)
+class CaseError(ValueError):
+    """A case that breaks one of the rules of :mod:`solvers.case`.
+
+    Parameters
+    ----------
+    field : str
+        The :class:`Case` field (argument of :meth:`Case.build`) at fault: ``"inertia"``,
+        ``"momentum_bias"``, ``"duration"``, ``"sample_period"``, ``"q0"``, ``"w0"``, ``"qT"``,
+        ``"qT_next"``, ``"wT"`` or ``"target"`` (both or neither of ``qT_next`` and ``wT``).
+    message : str
+        What is wrong, in the user's terms and units; the same text whichever front end made
+        the case.
+
+    Notes
+    -----
+    ``str(e)`` is ``"<field>: <message>"``. Front ends map ``field`` to their own name for it
+    (``body.inertia`` in a case file, ``grid.parameters.inertia_asymmetry`` in a sweep spec)
+    and keep ``message`` unchanged. Instances pickle.
+    """
+
+    def __init__(self, field: str, message: str):
+        super().__init__(field, message)
+        self.field = str(field)
+        self.message = str(message)
+
+    def __str__(self) -> str:
+        return f"{self.field}: {self.message}"
+
+
+# ------------------------------------------------------------------------------------------
+# Helpers that are part of the rules
+# ------------------------------------------------------------------------------------------
+def canonical_unit_quaternion(q) -> np.ndarray:
+    """``q`` normalised to a float vector that normalisation leaves exactly unchanged.
+
+    ``q / |q|`` in floating point is not idempotent: normalising a normalised quaternion moves
+    it by an ulp about a third of the time, so a case written to a file and read back would
+    change its :attr:`Case.sha256`. This returns ``q / |q|`` if that is a fixed point of
+    normalisation, else the first fixed point among its neighbours within 2 ulp per component
+    (nearest first; one practically always exists). :meth:`Case.build` passes every quaternion
+    through it; applying it twice gives the same vector.
+
+    Parameters
+    ----------
+    q : array_like, shape (4,)
+        Non-zero quaternion ``[x, y, z, w]``.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        Within a few ulp of ``q / |q|``; ``quat_normalize`` of it is itself.
+    """
+    unit = quat_normalize(np.asarray(q, dtype=float))
+    candidates = unit + _ULP_STEPS * np.spacing(np.abs(unit))
+    fixed = np.all(quat_normalize(candidates) == candidates, axis=1)
+    return candidates[int(np.argmax(fixed))].copy() if fixed.any() else unit
+
+
+# Neighbours of a unit quaternion, +-2 ulp per component, nearest first (the first is zero).
+_ULP_STEPS = np.array(sorted(itertools.product(range(-2, 3), repeat=4),
+                             key=lambda s: sum(map(abs, s))), dtype=float)
+
+
+def principal_moments(inertia) -> np.ndarray:
+    """Principal moments (kg m^2, ascending) of a symmetric 3x3 inertia matrix or of 3 moments."""
+    inertia = np.asarray(inertia, dtype=float)
+    if inertia.shape == (3,):
+        return np.sort(inertia)
+    return np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+
+
+def satisfies_triangle_inequality(inertia) -> bool:
+    """Whether the principal moments satisfy ``I_k <= I_i + I_j`` (relative slack 1e-9).
+
+    Every rigid body does; a set of moments that does not belong to no body.
+    """
+    return _triangle_violation(principal_moments(inertia)) is None
+
+
+def _triangle_violation(moments):
+    total = float(np.sum(moments))
+    for k in range(3):
+        if moments[k] > total - moments[k] + _TRIANGLE_RTOL * total:
+            return k
+    return None
+
+
+def asymmetric_inertia(inertia, asymmetry) -> np.ndarray:
+    """The asymmetry family of the sweep grid and the sensitivity study.
+
+    ``I_c diag(1 + a, 1, 1 - a)`` with ``I_c = trace(inertia) / 3``: the same trace (mean
+    moment) as ``inertia``, asymmetry ``a >= 0``. The family stays inside the rules of
+    :meth:`Case.build` for ``a <= 0.5`` (the triangle inequality ``1 + a <= 1 + (1 - a)``);
+    for ``0.5 < a < 1`` the moments belong to no rigid body and :meth:`Case.build` rejects them
+    unless the case allows unphysical inertia; ``a >= 1`` is not positive definite.
+
+    Parameters
+    ----------
+    inertia : array_like, shape (3, 3) or (3,)
+        The base inertia (kg m^2, body axes), or its principal moments.
+    asymmetry : float
+        ``a >= 0``.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        The principal moments (kg m^2), body axes the principal axes.
+
+    Raises
+    ------
+    CaseError
+        ``field = "inertia"`` for a negative or non-finite ``a`` (a negative ``a`` is the same
+        body with the first and third axes swapped; the family uses a >= 0 only).
+    """
+    a = float(asymmetry)
+    if not (math.isfinite(a) and a >= 0.0):
+        raise CaseError("inertia", f"inertia asymmetry must be a finite number >= 0, got {a:g}")
+    inertia = np.asarray(inertia, dtype=float)
+    mean = float(np.sum(inertia) if inertia.shape == (3,) else np.trace(inertia)) / 3.0
+    return mean * np.array([1.0 + a, 1.0, 1.0 - a])
+
+
+def _fmt_list(values) -> str:
+    return ", ".join(f"{float(v):g}" for v in values)
+
+
+def _fmt_bad(x: float) -> str:
+    return "NaN" if math.isnan(x) else ("infinity" if x > 0 else "-infinity")
+
+
+def _finite_array(field, values, shape, what) -> np.ndarray:
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise CaseError(field, f"expected {what}, got {values!r}") from None
+    if arr.shape != shape:
+        raise CaseError(field, f"expected {what}, got an array of shape {arr.shape}")
+    bad = np.flatnonzero(~np.isfinite(arr.ravel()))
+    if bad.size:
+        index = np.unravel_index(int(bad[0]), shape)
+        where = "".join(f"[{i}]" for i in index) if len(shape) > 1 else str(index[0])
+        raise CaseError(field, f"element {where} is {_fmt_bad(arr.ravel()[bad[0]])}; values "
+                               "must be finite")
+    return arr
+
+
+def _positive_time(field, value) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise CaseError(field, f"expected a number of seconds, got {value!r}") from None
+    if not math.isfinite(x):
+        raise CaseError(field, f"{_fmt_bad(x)} is not allowed; values must be finite")
+    if x <= 0.0:
+        raise CaseError(field, f"must be positive, got {x:g} s")
+    return x
+
+
+def _unit_quaternion(field, values) -> np.ndarray:
+    q = _finite_array(field, values, (4,), "a quaternion [x, y, z, w]")
+    norm = float(np.linalg.norm(q))
+    if norm == 0.0:
+        raise CaseError(field, "quaternion is all zeros")
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise CaseError(field, f"quaternion norm {norm:.3g} is not within "
+                               f"{QUATERNION_NORM_TOLERANCE:g} of 1")
+    return canonical_unit_quaternion(q)
+
+
+def _checked_inertia(values, allow_unphysical) -> np.ndarray:
+    shape_msg = "3 principal moments or a 3x3 matrix (kg m^2)"
+    arr = np.asarray(values, dtype=float) if not isinstance(values, np.ndarray) else values
+    if np.shape(arr) == (3,):
+        moments = _finite_array("inertia", arr, (3,), shape_msg)
+        if np.min(moments) <= 0.0:
+            raise CaseError("inertia", "inertia is not positive definite: principal moments "
+                                       f"must be positive, got {_fmt_list(moments)}")
+        matrix = np.diag(moments)
+    else:
+        matrix = _finite_array("inertia", arr, (3, 3), shape_msg)
+        scale = float(np.max(np.abs(matrix)))
+        asym = np.abs(matrix - matrix.T)
+        if float(np.max(asym)) > _SYMMETRY_RTOL * scale:
+            i, j = np.unravel_index(int(np.argmax(asym)), asym.shape)
+            raise CaseError("inertia", f"inertia matrix is not symmetric: [{i}][{j}] = "
+                                       f"{matrix[i, j]:g} but [{j}][{i}] = {matrix[j, i]:g}")
+        if not np.array_equal(matrix, matrix.T):
+            matrix = 0.5 * (matrix + matrix.T)
+        moments = np.linalg.eigvalsh(matrix)
+        if np.min(moments) <= 0.0:
+            raise CaseError("inertia", "inertia matrix is not positive definite (principal "
+                                       f"moments {_fmt_list(moments)})")
+    k = _triangle_violation(moments)
+    if k is not None and not allow_unphysical:
+        a, b = (moments[j] for j in range(3) if j != k)
+        raise CaseError(
+            "inertia",
+            f"principal moments {_fmt_list(moments)} violate the triangle inequality "
+            f"({moments[k]:g} > {a:g} + {b:g}); no rigid body has them (set "
+            "allow_unphysical_inertia = true to run it anyway, as paper-3 does)",
+        )
+    return matrix
+
+
+def _frozen(arr) -> np.ndarray:
+    arr = np.array(arr, dtype=float)
     arr.setflags(write=False)
     return arr
 
@@ -48,10 +296,16 @@ def _rounded(value):
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Case:
-    """A fixed-time slew of a rigid body (see the module docstring for fields and units).
+    """A fixed-time slew of a rigid body (see the module docstring for fields, units and rules).
 
-    Build one with :meth:`Case.build`, which validates shapes and derives the missing target
-    datum; the raw constructor expects everything already consistent.
+    Build one with :meth:`Case.build` (or derive one with :meth:`with_changes` or
+    :meth:`with_sample_period`), which enforces the rules and derives the missing target datum.
+    The raw constructor is the dataclass's and checks nothing; it is not meant for use outside
+    this module, and neither is ``dataclasses.replace``.
+
+    ``allow_unphysical_inertia`` is a permission, not data: it is not part of
+    :meth:`defining_data` or :attr:`sha256` (the same body and boundary data are the same case
+    whether or not the check was waived).
     """
 
     name: str
@@ -67,6 +321,7 @@ class Case:
     target_given: str = "qT_next"
     description: str = ""
     source: str = ""
+    allow_unphysical_inertia: bool = False
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -84,59 +339,120 @@ class Case:
         momentum_bias=None,
         description="",
         source="",
+        allow_unphysical_inertia=False,
     ) -> "Case":
-        """Create a case; exactly one of ``qT_next`` and ``wT`` (rad/s) must be given.
+        """Create a case, enforcing the rules of :mod:`solvers.case`.
 
-        ``inertia`` may be the three principal moments or a 3x3 matrix (kg m^2). Quaternions are
-        normalised here; callers that must reject far-from-unit input check before.
+        Parameters
+        ----------
+        name : str
+            Case name (recorded in results and in the hash).
+        inertia : array_like, shape (3,) or (3, 3)
+            Principal moments or the inertia matrix, kg m^2, body axes.
+        duration, sample_period : float
+            T and dt (s); T a whole number of sample periods.
+        q0, qT : array_like, shape (4,)
+            Attitudes ``[x, y, z, w]`` (scalar last, inertial to body) at 0 and T; norm within
+            1e-3 of 1, then normalised (:func:`canonical_unit_quaternion`).
+        w0 : array_like, shape (3,)
+            Body rate at 0 (rad/s, body axes).
+        qT_next : array_like, shape (4,), optional
+            Attitude at T + dt reached from (qT, wT) by a torque-free coast ...
+        wT : array_like, shape (3,), optional
+            ... or the body rate at T (rad/s, body axes): exactly one of the two.
+        momentum_bias : array_like, shape (3,), optional
+            Stored angular momentum (N m s, body axes); default zero.
+        description, source : str
+            Free text: what the case is and where its numbers come from.
+        allow_unphysical_inertia : bool
+            Accept principal moments that violate the triangle inequality.
+
+        Returns
+        -------
+        Case
+
+        Raises
+        ------
+        CaseError
+            On the first rule broken, with ``field`` the argument at fault.
         """
         if (qT_next is None) == (wT is None):
-            raise ValueError("give exactly one of qT_next and wT")
-        inertia = np.asarray(inertia, dtype=float)
-        if inertia.shape == (3,):
-            inertia = np.diag(inertia)
-        inertia = _frozen_array(inertia, (3, 3))
-        bias = _frozen_array(np.zeros(3) if momentum_bias is None else momentum_bias, (3,))
-        q0 = _frozen_array(quat_normalize(np.asarray(q0, dtype=float)), (4,))
-        qT = _frozen_array(quat_normalize(np.asarray(qT, dtype=float)), (4,))
-        duration = float(duration)
-        sample_period = float(sample_period)
+            raise CaseError("target", "give exactly one of qT_next and wT"
+                            + (", not both" if qT_next is not None else ""))
+        if not isinstance(allow_unphysical_inertia, (bool, np.bool_)):
+            raise CaseError("allow_unphysical_inertia",
+                            f"expected true or false, got {allow_unphysical_inertia!r}")
+        allow = bool(allow_unphysical_inertia)
+        inertia = _checked_inertia(inertia, allow)
+        bias = (np.zeros(3) if momentum_bias is None else
+                _finite_array("momentum_bias", momentum_bias, (3,),
+                              "a momentum bias [hx, hy, hz] (N m s)"))
+        nutation = float(np.linalg.norm(bias) / np.min(np.linalg.eigvalsh(inertia)))
+        if nutation > MAX_BIAS_RATE:
+            raise CaseError("momentum_bias",
+                            f"|h|/I_min = {nutation:.3g} rad/s exceeds {MAX_BIAS_RATE:g} rad/s: "
+                            "the bias would spin the body faster than any slew (check the "
+                            "units: N m s)")
+        duration = _positive_time("duration", duration)
+        sample_period = _positive_time("sample_period", sample_period)
+        n = round(duration / sample_period)
+        if n < 1 or abs(duration - n * sample_period) > _MULTIPLE_RTOL * duration:
+            raise CaseError("duration", f"duration {duration:g} s is not a whole multiple of "
+                                        f"sample_period {sample_period:g} s")
+        q0 = _unit_quaternion("q0", q0)
+        w0 = _finite_array("w0", w0, (3,), "a body rate [wx, wy, wz] (rad/s)")
+        qT = _unit_quaternion("qT", qT)
         if qT_next is not None:
-            qT_next = quat_normalize(np.asarray(qT_next, dtype=float))
-            wT = implied_target_rate(qT, qT_next, inertia, bias, sample_period)
+            qT_next = _unit_quaternion("qT_next", qT_next)
+            try:
+                wT = implied_target_rate(qT, qT_next, inertia, bias, sample_period)
+            except ValueError as exc:
+                raise CaseError("qT_next", str(exc)) from None
             given = "qT_next"
         else:
-            wT = np.asarray(wT, dtype=float)
+            wT = _finite_array("wT", wT, (3,), "a body rate [wx, wy, wz] (rad/s)")
             qT_next, _ = propagate_torque_free(qT, wT, inertia, bias, sample_period)
             given = "wT"
         return cls(
             name=str(name),
-            inertia=inertia,
-            momentum_bias=bias,
+            inertia=_frozen(inertia),
+            momentum_bias=_frozen(bias),
             duration=duration,
             sample_period=sample_period,
-            q0=q0,
-            w0=_frozen_array(w0, (3,)),
-            qT=qT,
-            wT=_frozen_array(wT, (3,)),
-            qT_next=_frozen_array(qT_next, (4,)),
+            q0=_frozen(q0),
+            w0=_frozen(w0),
+            qT=_frozen(qT),
+            wT=_frozen(wT),
+            qT_next=_frozen(qT_next),
             target_given=given,
             description=str(description),
             source=str(source),
+            allow_unphysical_inertia=allow,
         )
 
     def with_sample_period(self, sample_period: float) -> "Case":
-        """Same body and (q0, w0, qT, wT); qT_next recomputed for the new sample period."""
-        return Case.build(
-            self.name, self.inertia, self.duration, sample_period, self.q0, self.w0, self.qT,
-            wT=self.wT, momentum_bias=self.momentum_bias, description=self.description,
-            source=self.source,
-        )
+        """Same body and (q0, w0, qT, wT); qT_next recomputed for the new sample period.
+
+        Raises
+        ------
+        CaseError
+            If the duration is not a whole number of the new sample periods (or it is not
+            positive), as :meth:`build` does.
+        """
+        return self.with_changes(sample_period=sample_period)
 
     def with_changes(self, **changes) -> "Case":
         """Copy with fields replaced, keeping (qT, wT) and recomputing qT_next.
 
-        Accepts the keyword arguments of :meth:`build` except ``qT_next``.
+        Accepts the keyword arguments of :meth:`build` except ``qT_next``; every rule of
+        :meth:`build` applies to the result. ``allow_unphysical_inertia`` is kept unless given.
+
+        Raises
+        ------
+        CaseError
+            As :meth:`build`.
+        ValueError
+            For ``qT_next`` or an unknown field.
         """
         if "qT_next" in changes:
             raise ValueError("with_changes keeps wT and recomputes qT_next; pass wT instead")
@@ -144,6 +460,7 @@ class Case:
             name=self.name, inertia=self.inertia, duration=self.duration,
             sample_period=self.sample_period, q0=self.q0, w0=self.w0, qT=self.qT, wT=self.wT,
             momentum_bias=self.momentum_bias, description=self.description, source=self.source,
+            allow_unphysical_inertia=self.allow_unphysical_inertia,
         )
         unknown = set(changes) - set(fields)
         if unknown:

@@ -27,7 +27,8 @@ def _tilted_biased_case(duration=40.0):
     """Non-diagonal inertia (principal axes rotated) with a momentum bias and non-zero rates."""
     R = rotation_matrix(quat_from_rotvec([0.3, -0.5, 0.7]))
     inertia = R @ np.diag([3000.0, 2200.0, 1400.0]) @ R.T
-    return Case.build("tilted-bias", inertia, duration, 1.0, [0.1, -0.2, 0.3, 0.9],
+    q0 = np.array([0.1, -0.2, 0.3, 0.9]) / np.sqrt(0.95)  # Case.build wants a unit quaternion
+    return Case.build("tilted-bias", inertia, duration, 1.0, q0,
                       np.radians([0.4, -0.2, 0.3]), quat_from_rotvec([1.2, 0.4, -0.9]),
                       wT=np.radians([0.1, 0.2, -0.1]), momentum_bias=[5.0, -3.0, 8.0])
 
@@ -112,7 +113,7 @@ def test_groups_keep_order_and_noise_matches_reference():
 
 
 def test_unknown_law_lists_valid_names():
-    with pytest.raises(ValueError, match="valid laws: lagrange, osculating"):
+    with pytest.raises(ValueError, match=r"\(valid: lagrange, osculating\)"):
         simulate_batch(random_cases(1, seed=0, duration=5.0), "lagrang")
 
 

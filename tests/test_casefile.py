@@ -164,8 +164,9 @@ def test_missing_name(tmp_path):
 
 def test_unknown_key_suggests_nearest(tmp_path):
     err = load_error(tmp_path, edit(GOOD_WT, "qT = ", "qt = "))
-    check(err, "slew.qt", "unknown key; did you mean 'qT'?")
-    assert str(err).endswith("slew.qt: unknown key; did you mean 'qT'?")
+    check(err, "slew.qt", "unknown key 'qt'; did you mean 'qT'?")
+    assert str(err).endswith("slew.qt: unknown key 'qt'; did you mean 'qT'? (valid: duration, "
+                             "sample_period, q0, w0, qT, qT_next, wT)")
 
 
 def test_unknown_key_top_level_and_body(tmp_path):
@@ -174,7 +175,7 @@ def test_unknown_key_top_level_and_body(tmp_path):
     text = edit(GOOD_WT, "[slew]", "momentum = [0.0, 0.0, 0.0]\n[slew]")
     check(load_error(tmp_path, text), "body.momentum", "did you mean 'momentum_bias'?")
     text = edit(GOOD_WT, "[slew]", "colour = 'red'\n[slew]")
-    check(load_error(tmp_path, text), "body.colour", "valid keys: inertia, momentum_bias")
+    check(load_error(tmp_path, text), "body.colour", "(valid: inertia, momentum_bias")
     text = edit(GOOD, "allow_unphysical_inertia", "allow_unphysical")
     check(load_error(tmp_path, text), "body.allow_unphysical",
           "did you mean 'allow_unphysical_inertia'?")

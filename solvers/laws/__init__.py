@@ -24,7 +24,7 @@ SI units (see :mod:`solvers.attitude`).
 
 from __future__ import annotations
 
-import difflib
+from ..names import unknown_name_message
 
 
 class LawDiverged(RuntimeError):
@@ -77,9 +77,7 @@ def get_law(name: str):
     """Law class by name; an unknown name raises ``ValueError`` listing the valid ones."""
     table = _registry()
     if name not in table:
-        close = difflib.get_close_matches(name, table, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown law {name!r}{hint} valid laws: {', '.join(sorted(table))}")
+        raise ValueError(unknown_name_message(name, sorted(table), "law"))
     return table[name]
 
 
