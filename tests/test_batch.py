@@ -158,3 +158,93 @@ def test_perf_quick_writes_valid_json(tmp_path):
                                                    "scaling_mesh", "memory"}
     assert "ratio=" in proc.stdout
     assert data["machine"]["cpu_count"] >= 1 and "git_commit" in data["provenance"]
+
+
+# ------------------------------------------------------------- independent oracle, mutation
+# The batch and the reference simulator share the law kernels (solvers.laws.lagrange), so
+# agreement between them cannot reveal an error in a kernel. tests/lagrange_oracle.py is a
+# re-implementation that shares no code with solvers/ (scipy Rotation, numpy's polynomial fit,
+# matrix exponentials, Magnus kinematics); it agrees with both simulators to ~1e-13 on paper
+# case 1. ORACLE_RTOL is the batch simulator's own error (fixed-step RK4, 1e-8 against the
+# reference in _assert_agree) with a margin of 10.
+ORACLE_RTOL = 1e-7
+# Commanded torque against the oracle's, relative to its peak: the batch's fixed-step RK4
+# state error propagated through the updates (observed 3.6e-8 on the coning case), margin 5.
+TORQUE_ATOL = 2e-7
+
+
+def _coning_case():
+    """A spherical body spinning at 10 deg/s about z while slewing 88 deg about ~x in 20 s:
+    large phi and phi' at right angles, so the transport term (d/dt J_r) phi' of the desired
+    acceleration is a sizeable part of the torque (paper case 1's rates are too small for it)."""
+    return Case.build("coning", [100.0] * 3, 20.0, 1.0, [0, 0, 0, 1.0], np.radians([0, 0, 10.0]),
+                      quat_from_rotvec([1.5, 0.3, 0.0]), wT=np.radians([0, 2.0, 10.0]))
+
+
+_FRACTIONS = np.arange(1, 10) / 10.0  # interior points of each segment on the 10-sample grid
+
+
+def _torque_history(result, case):
+    """The batch's torque at k dt + f dt for the fractions above, shape (N, 9, 3)."""
+    t, M = result.history["t"], result.history["M"]
+    n = case.n_samples
+    wanted = (np.arange(n)[:, None] + _FRACTIONS[None, :]) * case.sample_period
+    index = np.searchsorted(t, wanted.ravel() - 1e-9)
+    np.testing.assert_allclose(t[index], wanted.ravel(), atol=1e-9)
+    return M[index].reshape(n, _FRACTIONS.size, 3)
+
+
+def _short_paper_1(paper_cases):
+    # 20 s of paper case 1 (spherical, unbiased, off the eigen-axis: w0 and wT are not along
+    # the slew axis, so every term of the acceleration kernel is exercised)
+    return paper_cases["paper-1"].with_changes(duration=20.0)
+
+
+@pytest.mark.parametrize("make", ["paper-1", "coning"])
+def test_batched_lagrange_matches_the_independent_oracle(paper_cases, make):
+    from lagrange_oracle import lagrange_cost
+
+    case = _short_paper_1(paper_cases) if make == "paper-1" else _coning_case()
+    oracle, _, torque = lagrange_cost(case, torque_fractions=_FRACTIONS)
+    (batched,) = simulate_batch([case], "lagrange", histories=True)
+    assert batched.J_M == pytest.approx(oracle, rel=ORACLE_RTOL)
+    scale = np.max(np.abs(torque))
+    assert np.max(np.abs(_torque_history(batched, case) - torque)) < TORQUE_ATOL * scale
+
+
+@pytest.mark.parametrize("term", ["whole", "transport"])
+def test_a_1_percent_error_in_the_acceleration_kernel_is_caught(monkeypatch, term):
+    """Mutation test: put a 1 % error into the Lagrange law's desired acceleration (the kernel
+    both simulators share) and check that the oracle comparison above then fails, while the
+    batch-versus-reference comparison alone would still pass.
+
+    ``whole`` scales ``w_hat'`` by 1.01; ``transport`` scales only ``(d/dt J_r) phi'``, the part
+    of Eq 4 beyond ``J_r phi''`` (the term the paper's erratum is in). Measured on the coning
+    case: the whole-term mutant moves J_M by 3e-3 and the torque by ~1e-2 of its peak; the
+    transport-term mutant moves J_M by only 6e-7 (the closed loop absorbs it) but the torque by
+    8.8e-6 of its peak, 44 times TORQUE_ATOL."""
+    import solvers.laws.lagrange as lagrange_module
+    from lagrange_oracle import lagrange_cost
+    from solvers.attitude import accel_from_rotvec as exact
+
+    case = _coning_case()
+    oracle, _, torque = lagrange_cost(case, torque_fractions=_FRACTIONS)
+
+    def perturbed(phi, phi_d, phi_dd):
+        if term == "whole":
+            return 1.01 * exact(phi, phi_d, phi_dd)
+        # J_r phi'' is the acceleration with phi' = 0 (the transport term is quadratic in phi')
+        jr_phi_dd = exact(phi, np.zeros_like(phi_d), phi_dd)
+        return jr_phi_dd + 1.01 * (exact(phi, phi_d, phi_dd) - jr_phi_dd)
+
+    monkeypatch.setattr(lagrange_module, "accel_from_rotvec", perturbed)
+    (batched,) = simulate_batch([case], "lagrange", histories=True)
+    reference = simulate(case, "lagrange")
+    # the shared kernel hides the error from the batch-versus-reference comparison ...
+    assert batched.J_M == pytest.approx(reference.J_M, rel=J_RTOL)
+    # ... but not from the oracle
+    scale = np.max(np.abs(torque))
+    deviation = np.max(np.abs(_torque_history(batched, case) - torque)) / scale
+    assert deviation > 10 * TORQUE_ATOL, deviation
+    if term == "whole":
+        assert abs(batched.J_M / oracle - 1.0) > 10 * ORACLE_RTOL

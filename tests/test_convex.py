@@ -21,25 +21,16 @@ from scipy.interpolate import CubicSpline
 
 pytest.importorskip("cvxpy")
 
+from benchmark.casefile import load_case, resolve_case  # noqa: E402
 from solvers.attitude import (  # noqa: E402
     eigen_angle, quat_from_rotvec, quat_multiply, rotvec_rate_from_rate,
 )
 from solvers.case import Case  # noqa: E402
 from solvers.convex import control_points, curvature_audit, linearised_min_torque  # noqa: E402
 
-QT_PAPER = [-0.3829, -0.6621, 0.4139, 0.4936]
-
-
 def paper_case(n):
-    """The paper's cases 1-3 as the brief defines them (rates in deg/s converted to rad/s)."""
-    if n == 1:
-        return Case.build("paper-1", [1000.0] * 3, 180.0, 1.0, [0, 0, 1, 0],
-                          np.radians([0, 0, 0.055]), QT_PAPER,
-                          qT_next=[-0.3840, -0.6675, 0.4101, 0.4886])
-    inertia = [1000.0] * 3 if n == 2 else [4500.0, 2500.0, 1500.0]
-    return Case.build(f"paper-{n}", inertia, 180.0, 1.0, [0, 0, 1, 0],
-                      np.radians([5.55, 0, 0.055]), QT_PAPER,
-                      qT_next=[-0.3923, -0.7095, 0.3784, 0.4468])
+    """Paper case ``n`` (1-3) from its one definition, ``cases/paper-<n>.toml``."""
+    return load_case(resolve_case(f"paper-{n}"))
 
 
 def spherical_rest_case(n_samples=10, angle_deg=100.0, inertia=100.0, duration=60.0):
@@ -126,8 +117,12 @@ def test_cubic_is_not_the_minimiser(n):
     assert np.all(r["J_min"] <= r["J_cubic"])
     assert np.all(ref < r["J_cubic"])
     assert np.all(r["ratio"] < 1.0) and r["ratio_total"] < 1.0
-    # the single cubic is close, though: within 1.5 % for the paper's cases
-    assert np.all(r["ratio"] > 0.985)
+    # The ratio itself against the independent reference: the natural spline's curvature
+    # (scipy) over the cubic's. The tolerance is the discretisation error of the module's
+    # minimiser at n_grid = 10, which test_audit_converges_to_natural_spline bounds: second
+    # order, |J_min / J_spline - 1| <= 6e-5 on these cases (observed 2e-5 .. 5.4e-5), so 1e-4.
+    # The reference ratios are 0.989 .. 0.996: the single cubic is within 1.2 % of the minimum.
+    np.testing.assert_allclose(r["ratio"], ref / r["J_cubic"], rtol=1e-4)
 
 
 def test_zero_to_T_problem_is_degenerate():

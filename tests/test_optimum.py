@@ -11,25 +11,19 @@ import pytest
 
 pytest.importorskip("casadi")
 
+from benchmark.casefile import load_case, resolve_case  # noqa: E402
 from solvers.attitude import eigen_angle, quat_from_rotvec  # noqa: E402
 from solvers.case import Case  # noqa: E402
 from solvers.dynamics import angular_acceleration, quat_derivative  # noqa: E402
 from solvers.optimum import OptimumOptions, OptimumResult, solve_optimum  # noqa: E402
 from solvers.transcription_lgr import get_lgr  # noqa: E402
 
-I_SPHERE = 1000.0
-Q0 = [0.0, 0.0, 1.0, 0.0]
-QT = [-0.3829, -0.6621, 0.4139, 0.4936]
+I_SPHERE = 1000.0  # kg m^2, spherical test bodies (the paper cases' own moment is 1000 too)
 
 
 def paper_case(n):
-    """Paper cases 1-3 (Tanygin, EXAMPLES section); spherical moment I_SPHERE."""
-    if n == 1:
-        return Case.build("paper-1", [I_SPHERE] * 3, 180.0, 1.0, Q0, np.radians([0, 0, 0.055]),
-                          QT, qT_next=[-0.3840, -0.6675, 0.4101, 0.4886])
-    inertia = [I_SPHERE] * 3 if n == 2 else [4500.0, 2500.0, 1500.0]
-    return Case.build(f"paper-{n}", inertia, 180.0, 1.0, Q0, np.radians([5.55, 0, 0.055]), QT,
-                      qT_next=[-0.3923, -0.7095, 0.3784, 0.4468])
+    """Paper case ``n`` (1-3) from its one definition, ``cases/paper-<n>.toml``."""
+    return load_case(resolve_case(f"paper-{n}"))
 
 
 @pytest.fixture(scope="module")
