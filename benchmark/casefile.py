@@ -20,10 +20,10 @@ A case file holds one slew. The schema (every key below, nothing else)::
     # wT = [0.0, 0.0, 0.0]                # ... or the target rate in deg/s: exactly one of two
 
 Conventions: quaternions ``[x, y, z, w]``, scalar last, rotation from the inertial frame to the
-body frame (NOTES section 2); rates are body rates in **deg/s in the file** and rad/s in the
+body frame; rates are body rates in **deg/s in the file** and rad/s in the
 :class:`~solvers.case.Case`. The target rate is given either as ``qT_next``, the attitude one
 sample period after T reached by a torque-free coast (as in the paper), or as ``wT``; the case
-derives the other (NOTES section 4).
+derives the other (torque-free coast over one sample period).
 
 Validation is strict and every failure is an :class:`~benchmark.errors.InputError` naming the
 file and the dotted field (``slew.q0``), so the command line can report it in one line. This

@@ -52,7 +52,7 @@ def random_cases(
       ``(1 - cos a)/pi`` on [0, 180] deg).
     * **w0**, then **wT**: direction uniform on the sphere, magnitude uniform in
       ``[0, max_rate_deg_s]`` deg/s, independently. The target is given as wT (``qT_next`` is
-      derived by a torque-free coast, NOTES section 4).
+      derived by a torque-free coast).
     * **momentum bias**: direction uniform, magnitude uniform in ``[0, momentum_bias_max]``
       N m s (always drawn, so the other draws do not depend on whether it is zero).
 

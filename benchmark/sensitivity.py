@@ -32,7 +32,7 @@ Every varied case is made by :meth:`Case.with_changes` (or :meth:`Case.with_samp
 and obeys the case's rules (:mod:`solvers.case`); a value that breaks one is reported with the
 case's own message, the same as a case file would get.
 
-Conventions: angles in degrees, rates deg/s, J_M in N^2 m^2 s (NOTES section 2).
+Conventions: angles in degrees, rates deg/s, J_M in N^2 m^2 s.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ nothing else; ``[grid]`` and ``[random]`` are mutually exclusive, exactly one is
     [grid]
     base = "paper-1"                 # built-in case name, or a path (relative to this file)
     [grid.parameters]
-    sample_period = [1.0, 0.5]       # s; (qT, wT) kept, qT_next recomputed (NOTES section 4)
+    sample_period = [1.0, 0.5]       # s; (qT, wT) kept, qT_next recomputed
     duration = [60.0, 180.0]         # s; every duration a whole multiple of every period
     w0_scale = [0.0, 1.0, 2.0]       # w0 := scale * base w0
     wT_scale = [1.0]                 # wT := scale * base wT

@@ -9,7 +9,7 @@ A :class:`Case` holds a rigid body and fixed-time boundary conditions, in SI uni
 * ``qT_next``, the attitude at T + dt reached from (qT, wT) by a torque-free coast.
 
 The target rate is given by the case file either as ``qT_next`` (as in the paper) or as ``wT``;
-the other is derived (NOTES section 4) and ``target_given`` records which. The lagrange law uses
+the other is derived (a torque-free coast over dt) and ``target_given`` records which. The lagrange law uses
 (qT, qT_next); the osculating law and the optimum use (qT, wT). Changing the sample period with
 :meth:`Case.with_sample_period` keeps (qT, wT) fixed and recomputes qT_next, which is the only
 way to compare laws at different dt without silently changing the target rate.

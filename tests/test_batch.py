@@ -1,7 +1,7 @@
 """The batched simulator against the per-case reference, and the Opti baseline of the optimum.
 
 Reference values come from :func:`solvers.simulate.simulate` (adaptive DOP853, rtol 1e-11) and,
-for the optimum, from the analytic anchor J* = 12 I^2 Phi^2 / T^3 (NOTES section 5). Correctness
+for the optimum, from the analytic anchor J* = 12 I^2 Phi^2 / T^3 (analytic). Correctness
 only: timing lives in ``benchmark/perf.py``.
 """
 
@@ -125,7 +125,7 @@ def test_two_workers_give_the_same_results():
 
 
 def test_opti_baseline_gives_the_same_optimum_on_the_analytic_sphere():
-    """Spherical rest-to-rest slew: J* = 12 I^2 Phi^2 / T^3 (analytic, NOTES section 5), and the
+    """Spherical rest-to-rest slew: J* = 12 I^2 Phi^2 / T^3 (analytic), and the
     Opti baseline returns the same J* as the built-once NLP."""
     from solvers.optimum import OptimumOptions, solve_optimum
     from solvers.optimum_baseline import solve_optimum_baseline
@@ -220,7 +220,7 @@ def test_a_1_percent_error_in_the_acceleration_kernel_is_caught(monkeypatch, ter
 
     ``whole`` scales ``w_hat'`` by 1.01; ``transport`` scales only ``(d/dt J_r) phi'``, the part
     of Eq 4 beyond ``J_r phi''`` (the term the paper's erratum is in). Measured on the coning
-    case: the whole-term mutant moves J_M by 3e-3 and the torque by ~1e-2 of its peak; the
+    case: the whole-term mutant moves J_M by 3e-3 and the torque by 3e-2 of its peak; the
     transport-term mutant moves J_M by only 6e-7 (the closed loop absorbs it) but the torque by
     8.8e-6 of its peak, 44 times TORQUE_ATOL."""
     import solvers.laws.lagrange as lagrange_module

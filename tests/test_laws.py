@@ -68,18 +68,28 @@ def test_lagrange_near_cubic_and_converging_as_dt_shrinks():
     assert gaps[2] < gaps[0] / 3  # first order in dt: 9.3%, 4.8%, 2.5%
 
 
-def test_paper_case_1_error_at_next_measurement(paper_cases):
-    """Paper, Fig 5: error at T + dt is below 0.01% of the total maneuver angle."""
+def test_paper_case_1_cost_and_error_at_next_measurement(paper_cases):
+    """Paper, Fig 5: error at T + dt is below 0.01% of the total maneuver angle.
+
+    J_M (dt = 1 s) against tests/lagrange_oracle.py, a re-implementation sharing no code with
+    solvers/ (numpy's fit of the 4-point cubic, expm kinematics, Magnus propagation); they
+    agree to ~1e-13. The tolerance 1e-9 is the reference simulator's (DOP853, rtol 1e-11) with
+    margin. The value is 9.563820."""
+    from lagrange_oracle import lagrange_cost
+
     case = paper_cases["paper-1"]
     result = simulate(case, "lagrange")
     assert result.status == "ok"
     assert result.err_T_next_deg < 1e-4 * np.degrees(case.slew_angle)
-    # NOTES section 4 (independent implementation): J_M = 9.5638 at dt = 1 with I = 1000
-    assert result.J_M == pytest.approx(9.5638, rel=2e-5)
+    oracle, _, _ = lagrange_cost(case)
+    assert result.J_M == pytest.approx(oracle, rel=1e-9)
+    assert oracle == pytest.approx(9.5638, abs=5e-5)  # the 4-digit value quoted in the docs
 
 
 def test_paper_case_1_osculating_cost(paper_cases):
-    """NOTES section 4 quotes J_M = 9.6826 for the osculating law on paper case 1."""
+    """Regression value, not an independent oracle: J_M = 9.6826 (9.682757) is what this
+    implementation of the osculating law (Eq 1, adaptive reference simulator) has given since
+    commit bfac61c (no independent implementation of Eq 1 in the tests)."""
     result = simulate(paper_cases["paper-1"], "osculating")
     assert result.J_M == pytest.approx(9.6826, rel=5e-5)
     assert result.err_T_deg < 1e-9
@@ -87,12 +97,22 @@ def test_paper_case_1_osculating_cost(paper_cases):
 
 @pytest.mark.slow
 def test_paper_case_1_lagrange_converges_to_osculating(paper_cases):
-    """NOTES section 4: 9.5638, 9.6230, 9.6528, 9.6708 at dt = 1, 0.5, 0.25, 0.1."""
+    """At dt = 0.5, 0.25, 0.1 s (qT, wT kept, qT_next recomputed) the Lagrange law's J_M is
+    9.6230, 9.6528, 9.6708: checked against the independent oracle (tests/lagrange_oracle.py)
+    and approaching the osculating 9.6826 monotonically."""
+    from lagrange_oracle import lagrange_cost
+
     case = paper_cases["paper-1"]
     expected = {0.5: 9.6230, 0.25: 9.6528, 0.1: 9.6708}
+    costs = []
     for dt, value in expected.items():
-        result = simulate(case.with_sample_period(dt), "lagrange")
-        assert result.J_M == pytest.approx(value, rel=5e-5)
+        varied = case.with_sample_period(dt)
+        result = simulate(varied, "lagrange")
+        oracle, _, _ = lagrange_cost(varied, magnus_steps=2)
+        assert result.J_M == pytest.approx(oracle, rel=1e-9)
+        assert oracle == pytest.approx(value, abs=5e-5)
+        costs.append(result.J_M)
+    assert costs[0] < costs[1] < costs[2] < simulate(case, "osculating").J_M
 
 
 def test_branch_continuity_on_agile_case(paper_cases):

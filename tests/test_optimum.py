@@ -32,7 +32,7 @@ def paper2_global():
 
 
 def test_spherical_rest_to_rest_is_the_eigen_axis_cubic():
-    # analytic (NOTES section 5): J* = 12 I^2 Phi^2 / T^3 for a spherical body, rest to rest
+    # analytic: J* = 12 I^2 Phi^2 / T^3 for a spherical body, rest to rest
     phi, T = np.radians(120.0), 60.0
     qT = quat_from_rotvec(np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0) * phi)
     case = Case.build("sphere", [I_SPHERE] * 3, T, 1.0, [0, 0, 0, 1.0], np.zeros(3), qT,
@@ -103,7 +103,7 @@ def test_paper2_certification(paper2_global):
 def test_paper2_global_search_beats_slerp_guess(paper2_global):
     # Pinned from this solver (I = 1000): slerp guess towards qT as given converges to
     # J = 393.90953 ("this solver, slerp guess"); the global search finds J = 338.82959 on -qT
-    # ("global search"), ~14% lower, as NOTES section 5 says. Assert the ratio, not the digits.
+    # ("global search"), ~14% lower. Assert the ratio, not the digits.
     slerp = solve_optimum(paper_case(2), OptimumOptions(search=False, refine=False,
                                                         second_transcription=False))
     assert slerp.status == "unconverged"  # refinement switched off: not certified

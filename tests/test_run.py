@@ -61,8 +61,16 @@ def test_gaps(full_run):
     # analytic anchors: the osculating law is the optimum of a rest-to-rest eigen-axis slew
     for name in ("spherical-rest", "principal-axis-rest"):
         assert abs(by_name[name]["laws"]["osculating"]["gap"]) < 1e-6
-    # NOTES section 5: on paper case 2 the polynomial laws spend about three times J*
-    assert 2.5 < by_name["paper-2"]["laws"]["lagrange"]["J_M"] / by_name["paper-2"]["optimum"]["J"] < 4
+    # On paper case 2 the Lagrange law spends 3.34 times J* (the global optimum turns the body
+    # about two revolutions). Source: the committed results/paper/summary.json, made by
+    # `slewbench reproduce`; a fresh run must reproduce it. J_M comes from the reference
+    # simulator (rtol 1e-11) and J* is certified to 1e-9 relative, so 1e-6 is a wide margin.
+    published = {c["name"]: c for c in json.loads(
+        (ROOT / "results" / "paper" / "summary.json").read_text())["cases"]}["paper-2"]
+    ratio = by_name["paper-2"]["laws"]["lagrange"]["J_M"] / by_name["paper-2"]["optimum"]["J"]
+    assert ratio == pytest.approx(
+        published["laws"]["lagrange"]["J_M"] / published["optimum"]["J"], rel=1e-6)
+    assert 3.3 < ratio < 3.4
     # the lagrange law misses the target rate on paper case 1 and spends less than J*
     assert by_name["paper-1"]["laws"]["lagrange"]["gap"] < 0
 

@@ -58,11 +58,48 @@ def test_paper_claim_at_most_four_times_constant_acceleration():
     assert float(s["S_r_kN"][-1]) == pytest.approx(1.0)
 
 
-def test_constant_acceleration_reference_has_unit_scaled_sensitivity():
-    # a = 2 Phi / T^2 from rest, a = delta / T for a slope change: scaled sensitivities are 1
-    T = 7.0
-    assert (2 / T**2) * T**2 / 2 == pytest.approx(1.0)
-    assert (1 / T) * T == pytest.approx(1.0)
+def _constant_acceleration_sensitivities(T, h=1e-3):
+    """d a / d Phi and d a / d delta of the constant-acceleration reference trajectories the
+    paper scales by, each found by solving for the quadratic and differencing (exact: a is
+    linear in the datum): from rest through displacement Phi at T (phi(0) = phi'(0) = 0,
+    phi(T) = Phi), and from rest to slope delta at T (phi'(0) = 0, phi'(T) = delta)."""
+    def accel_through_point(Phi):
+        A = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, T, T**2]])
+        return 2.0 * np.linalg.solve(A, [0.0, 0.0, Phi])[2]
+
+    def accel_to_slope(delta):
+        A = np.array([[1.0, 0.0], [1.0, 2.0 * T]])  # phi' = c1 + 2 c2 t
+        return 2.0 * np.linalg.solve(A, [0.0, delta])[1]
+
+    return ((accel_through_point(h) - accel_through_point(-h)) / (2 * h),
+            (accel_to_slope(h) - accel_to_slope(-h)) / (2 * h))
+
+
+@pytest.mark.parametrize("T", [1.0, 7.0, 300.0])
+@pytest.mark.parametrize("lam", [0.1, 0.5, 1.0])
+def test_scaling_is_by_the_constant_acceleration_reference(T, lam):
+    """The scaled sensitivities (Eqs 60-62) are the cubic's sensitivities divided by those of a
+    constant-acceleration trajectory through the same control point (Phi -> 2/T^2, slope ->
+    1/T), for any remaining span T: the module's scale factors T and T^2/2 against the reference
+    trajectories solved here, and the cubic's sensitivities from numpy's 4-point fit (so a
+    factor that is right only at T = 1, such as T in place of T^2/2, fails)."""
+    per_point, per_slope = _constant_acceleration_sensitivities(T)
+    tau = np.linspace(0.0, 1.0, 2001)
+    base = dict(dphi0=0.003, phiT=0.7, dphiT=-0.002)
+    h = {"dphi0": 1e-3, "phiT": 1e-1, "dphiT": 1e-3}
+    reference = {"dphi0": per_slope, "phiT": per_point, "dphiT": per_slope}
+    name = {"dphi0": "S_r_kk", "phiT": "S_p_kN", "dphiT": "S_r_kN"}
+    got = scaled_sensitivities_numeric(lam, T=T)
+    for key in base:
+        up, dn = dict(base), dict(base)
+        up[key] += h[key]
+        dn[key] -= h[key]
+        d = (_accel_from_points(tau, lam, T, **up)
+             - _accel_from_points(tau, lam, T, **dn)) / (2 * h[key])
+        expected = np.max(np.abs(d)) / reference[key]
+        assert got[name[key]] == pytest.approx(expected, rel=1e-6), key
+        assert got[name[key]] == pytest.approx(float(scaled_sensitivities(lam)[name[key]]),
+                                               rel=1e-9), key
 
 
 def test_table_and_bad_lambda():
@@ -87,7 +124,7 @@ def sphere_optimum():
 
 
 def test_optimum_sensitivity_analytic_sphere(sphere_optimum):
-    """Analytic anchor (NOTES section 5): J* = 12 I^2 Phi^2 / T^3 for a rest-to-rest slew of a
+    """Analytic anchor: J* = 12 I^2 Phi^2 / T^3 for a rest-to-rest slew of a
     spherical body, so dJ*/dT = -3 J*/T, sum_i dJ*/dI_ii = 2 J*/I (uniform scaling of the
     inertia) and dJ*/dPhi = 2 J*/Phi (rotation of qT about the eigen-axis)."""
     from solvers.attitude import rotvec_from_quat
