@@ -4,7 +4,8 @@ It shares no code with ``solvers/``: attitudes are ``scipy.spatial.transform.Rot
 objects, the 4-point cubic of each update is numpy's exact polynomial fit through the four
 rotation vectors (not the paper's basis of Eqs 11-14 or 45-48), the desired body rate and
 acceleration come from matrix exponentials (the block-triangular ``expm`` identity below, not
-Eqs 3-4), and the body is propagated with a fourth-order Magnus integrator of its known rate.
+Eqs 3-4; the exponential is a plain Taylor series, checked against ``scipy.linalg.expm``), and
+the body is propagated with a fourth-order Magnus integrator of its known rate.
 
 Scope: a spherical body ``I 1`` without momentum bias. Then Euler's equations reduce to
 ``I w' = M`` (the gyroscopic term ``w x I w`` vanishes), the feedforward torque of Eq 59 is
@@ -23,7 +24,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.polynomial import Polynomial
-from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(6)  # cost quadrature per segment (|M|^2 is smooth within it)
@@ -42,6 +42,25 @@ def _hat(v):
 def _vee(m):
     return 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
                            m[..., 1, 0] - m[..., 0, 1]], axis=-1)
+
+
+def expm(M):
+    """Matrix exponential of a stack of matrices, shape (..., n, n): Taylor series to 18
+    terms after scaling by 2^-s to an infinity norm <= 1/4, then s squarings (truncation error
+    below 1e-25 relative). Vectorised over the stack; ``scipy.linalg.expm`` gives the same to
+    rounding (tests/test_batch.py checks it) but loops over a stack one matrix at a time."""
+    M = np.asarray(M, dtype=float)
+    norm = float(np.max(np.sum(np.abs(M), axis=-1))) if M.size else 0.0
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.25)))) if norm > 0.25 else 0
+    X = M / 2.0**squarings
+    term = np.broadcast_to(np.eye(M.shape[-1]), M.shape).copy()
+    result = term.copy()
+    for k in range(1, 19):
+        term = term @ X / k
+        result += term
+    for _ in range(squarings):
+        result = result @ result
+    return result
 
 
 def desired_rate_and_acceleration(phi, phi_d, phi_dd):

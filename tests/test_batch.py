@@ -200,6 +200,19 @@ def _short_paper_1(paper_cases):
     return paper_cases["paper-1"].with_changes(duration=20.0)
 
 
+def test_oracle_matrix_exponential_is_scipys():
+    from scipy.linalg import expm as scipy_expm
+
+    from lagrange_oracle import expm
+
+    # scales of the oracle's block matrices: rotation vectors up to ~2 pi, small rates
+    scales = np.array([0.01, 0.1, 0.5, 1.0])[:, None, None]
+    stack = np.random.default_rng(5).normal(size=(4, 9, 9)) * scales
+    for matrix, ours in zip(stack, expm(stack)):
+        reference = scipy_expm(matrix)
+        assert np.max(np.abs(ours - reference)) < 1e-13 * np.max(np.abs(reference))
+
+
 @pytest.mark.parametrize("make", ["paper-1", "coning"])
 def test_batched_lagrange_matches_the_independent_oracle(paper_cases, make):
     from lagrange_oracle import lagrange_cost

@@ -108,7 +108,7 @@ def test_paper_case_1_lagrange_converges_to_osculating(paper_cases):
     for dt, value in expected.items():
         varied = case.with_sample_period(dt)
         result = simulate(varied, "lagrange")
-        oracle, _, _ = lagrange_cost(varied, magnus_steps=2)
+        oracle, _, _ = lagrange_cost(varied)
         assert result.J_M == pytest.approx(oracle, rel=1e-9)
         assert oracle == pytest.approx(value, abs=5e-5)
         costs.append(result.J_M)
