@@ -317,9 +317,9 @@ class _SpecReader(TomlReader):
         n = self.integer(value["n"], f + "n", minimum=1)
         seed = self.integer(value["seed"], f + "seed")
         kwargs = {}
-        for key in ("duration", "sample_period"):
+        for key in ("duration", "sample_period"):  # their rules are Case.build's
             if key in value:
-                kwargs[key] = self.number(value[key], f + key, "positive")
+                kwargs[key] = self.number(value[key], f + key, check=None)
         for key in ("max_rate_deg_s", "momentum_bias_max"):
             if key in value:
                 kwargs[key] = self.number(value[key], f + key, "nonnegative")
@@ -341,7 +341,8 @@ class _SpecReader(TomlReader):
             try:
                 case = random_case(seed, i, **kwargs)
             except CaseError as exc:  # the case's own rules: the same message as a case file
-                raise self.error("random", exc.message) from None
+                field = f + exc.field if exc.field in value else "random"
+                raise self.error(field, exc.message) from None
             except ValueError as exc:  # the generator's arguments
                 raise self.error("random", str(exc)) from None
             cases.append(SweepCase(i, {"seed": seed, "index": i}, case))

@@ -135,7 +135,7 @@ def _random_error() -> InputError:
 
 def test_random_family(monkeypatch, triangle_message, samples_message):
     err = _random_error()
-    assert (err.field, err.message) == ("random", samples_message)
+    assert (err.field, err.message) == ("random.duration", samples_message)
     with pytest.raises(CaseError) as info:
         random_module.random_case(0, 0, duration=180.0, sample_period=0.7)
     assert info.value.message == samples_message

@@ -124,7 +124,7 @@ def test_random_family_matches_random_cases(small_spec):
     ('[options]\noptimum = "no"\n[random]\nn = 1\nseed = 0\n', "options.optimum",
      "true or false"),
     ('[random]\nn = 2.5\nseed = 0\n', "random.n", "integer"),
-    ('[random]\nn = 2\nseed = 0\nduration = 10.0\nsample_period = 3.0\n', "random",
+    ('[random]\nn = 2\nseed = 0\nduration = 10.0\nsample_period = 3.0\n', "random.duration",
      "whole multiple"),
     ('[random]\nn = 1\nseed = 0\n[grid]\nbase = "paper-1"\n', None, "exactly one"),
     ('[grid]\nbase = "paper-9"\n[grid.parameters]\nw0_scale = [1.0]\n', "grid.base",
