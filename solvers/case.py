@@ -245,8 +245,11 @@ def _unit_quaternion(field, values) -> np.ndarray:
 
 def _checked_inertia(values, allow_unphysical) -> np.ndarray:
     shape_msg = "3 principal moments or a 3x3 matrix (kg m^2)"
-    arr = np.asarray(values, dtype=float) if not isinstance(values, np.ndarray) else values
-    if np.shape(arr) == (3,):
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise CaseError("inertia", f"expected {shape_msg}, got {values!r}") from None
+    if arr.shape == (3,):
         moments = _finite_array("inertia", arr, (3,), shape_msg)
         if np.min(moments) <= 0.0:
             raise CaseError("inertia", "inertia is not positive definite: principal moments "
