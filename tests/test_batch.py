@@ -1,7 +1,7 @@
 """The batched simulator against the per-case reference, and the Opti baseline of the optimum.
 
 Reference values come from :func:`solvers.simulators.simulate.simulate` (adaptive DOP853, rtol 1e-11) and,
-for the optimum, from the analytic anchor J* = 12 I^2 Phi^2 / T^3 (NOTES section 5). Correctness
+for the optimum, from the analytic anchor J* = 12 I^2 Phi^2 / T^3 (analytic). Correctness
 only: timing lives in ``benchmark/perf.py``.
 """
 
@@ -27,7 +27,8 @@ def _tilted_biased_case(duration=40.0):
     """Non-diagonal inertia (principal axes rotated) with a momentum bias and non-zero rates."""
     R = rotation_matrix(quat_from_rotvec([0.3, -0.5, 0.7]))
     inertia = R @ np.diag([3000.0, 2200.0, 1400.0]) @ R.T
-    return Case.build("tilted-bias", inertia, duration, 1.0, [0.1, -0.2, 0.3, 0.9],
+    q0 = np.array([0.1, -0.2, 0.3, 0.9]) / np.sqrt(0.95)  # Case.build wants a unit quaternion
+    return Case.build("tilted-bias", inertia, duration, 1.0, q0,
                       np.radians([0.4, -0.2, 0.3]), quat_from_rotvec([1.2, 0.4, -0.9]),
                       wT=np.radians([0.1, 0.2, -0.1]), momentum_bias=[5.0, -3.0, 8.0])
 
@@ -112,7 +113,7 @@ def test_groups_keep_order_and_noise_matches_reference():
 
 
 def test_unknown_law_lists_valid_names():
-    with pytest.raises(ValueError, match="valid laws: lagrange, osculating"):
+    with pytest.raises(ValueError, match=r"\(valid: lagrange, osculating\)"):
         simulate_batch(random_cases(1, seed=0, duration=5.0), "lagrang")
 
 
@@ -124,7 +125,7 @@ def test_two_workers_give_the_same_results():
 
 
 def test_opti_baseline_gives_the_same_optimum_on_the_analytic_sphere():
-    """Spherical rest-to-rest slew: J* = 12 I^2 Phi^2 / T^3 (analytic, NOTES section 5), and the
+    """Spherical rest-to-rest slew: J* = 12 I^2 Phi^2 / T^3 (analytic), and the
     Opti baseline returns the same J* as the built-once NLP."""
     from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
     from benchmark.optimum_baseline import solve_optimum_baseline
@@ -157,3 +158,106 @@ def test_perf_quick_writes_valid_json(tmp_path):
                                                    "scaling_mesh", "memory"}
     assert "ratio=" in proc.stdout
     assert data["machine"]["cpu_count"] >= 1 and "git_commit" in data["provenance"]
+
+
+# ------------------------------------------------------------- independent oracle, mutation
+# The batch and the reference simulator share the law kernels (solvers.laws.lagrange), so
+# agreement between them cannot reveal an error in a kernel. tests/lagrange_oracle.py is a
+# re-implementation that shares no code with solvers/ (scipy Rotation, numpy's polynomial fit,
+# matrix exponentials, Magnus kinematics); it agrees with both simulators to ~1e-13 on paper
+# case 1. ORACLE_RTOL is the batch simulator's own error (fixed-step RK4, 1e-8 against the
+# reference in _assert_agree) with a margin of 10.
+ORACLE_RTOL = 1e-7
+# Commanded torque against the oracle's, relative to its peak: the batch's fixed-step RK4
+# state error propagated through the updates (observed 3.6e-8 on the coning case), margin 5.
+TORQUE_ATOL = 2e-7
+
+
+def _coning_case():
+    """A spherical body spinning at 10 deg/s about z while slewing 88 deg about ~x in 20 s:
+    large phi and phi' at right angles, so the transport term (d/dt J_r) phi' of the desired
+    acceleration is a sizeable part of the torque (paper case 1's rates are too small for it)."""
+    return Case.build("coning", [100.0] * 3, 20.0, 1.0, [0, 0, 0, 1.0], np.radians([0, 0, 10.0]),
+                      quat_from_rotvec([1.5, 0.3, 0.0]), wT=np.radians([0, 2.0, 10.0]))
+
+
+_FRACTIONS = np.arange(1, 10) / 10.0  # interior points of each segment on the 10-sample grid
+
+
+def _torque_history(result, case):
+    """The batch's torque at k dt + f dt for the fractions above, shape (N, 9, 3)."""
+    t, M = result.history["t"], result.history["M"]
+    n = case.n_samples
+    wanted = (np.arange(n)[:, None] + _FRACTIONS[None, :]) * case.sample_period
+    index = np.searchsorted(t, wanted.ravel() - 1e-9)
+    np.testing.assert_allclose(t[index], wanted.ravel(), atol=1e-9)
+    return M[index].reshape(n, _FRACTIONS.size, 3)
+
+
+def _short_paper_1(paper_cases):
+    # 20 s of paper case 1 (spherical, unbiased, off the eigen-axis: w0 and wT are not along
+    # the slew axis, so every term of the acceleration kernel is exercised)
+    return paper_cases["paper-1"].with_changes(duration=20.0)
+
+
+def test_oracle_matrix_exponential_is_scipys():
+    from scipy.linalg import expm as scipy_expm
+
+    from lagrange_oracle import expm
+
+    # scales of the oracle's block matrices: rotation vectors up to ~2 pi, small rates
+    scales = np.array([0.01, 0.1, 0.5, 1.0])[:, None, None]
+    stack = np.random.default_rng(5).normal(size=(4, 9, 9)) * scales
+    for matrix, ours in zip(stack, expm(stack)):
+        reference = scipy_expm(matrix)
+        assert np.max(np.abs(ours - reference)) < 1e-13 * np.max(np.abs(reference))
+
+
+@pytest.mark.parametrize("make", ["paper-1", "coning"])
+def test_batched_lagrange_matches_the_independent_oracle(paper_cases, make):
+    from lagrange_oracle import lagrange_cost
+
+    case = _short_paper_1(paper_cases) if make == "paper-1" else _coning_case()
+    oracle, _, torque = lagrange_cost(case, torque_fractions=_FRACTIONS)
+    (batched,) = simulate_batch([case], "lagrange", histories=True)
+    assert batched.J_M == pytest.approx(oracle, rel=ORACLE_RTOL)
+    scale = np.max(np.abs(torque))
+    assert np.max(np.abs(_torque_history(batched, case) - torque)) < TORQUE_ATOL * scale
+
+
+@pytest.mark.parametrize("term", ["whole", "transport"])
+def test_a_1_percent_error_in_the_acceleration_kernel_is_caught(monkeypatch, term):
+    """Mutation test: put a 1 % error into the Lagrange law's desired acceleration (the kernel
+    both simulators share) and check that the oracle comparison above then fails, while the
+    batch-versus-reference comparison alone would still pass.
+
+    ``whole`` scales ``w_hat'`` by 1.01; ``transport`` scales only ``(d/dt J_r) phi'``, the part
+    of Eq 4 beyond ``J_r phi''`` (the term the paper's erratum is in). Measured on the coning
+    case: the whole-term mutant moves J_M by 3e-3 and the torque by 3e-2 of its peak; the
+    transport-term mutant moves J_M by only 6e-7 (the closed loop absorbs it) but the torque by
+    8.8e-6 of its peak, 44 times TORQUE_ATOL."""
+    import solvers.laws.lagrange as lagrange_module
+    from lagrange_oracle import lagrange_cost
+    from solvers.core.attitude import accel_from_rotvec as exact
+
+    case = _coning_case()
+    oracle, _, torque = lagrange_cost(case, torque_fractions=_FRACTIONS)
+
+    def perturbed(phi, phi_d, phi_dd):
+        if term == "whole":
+            return 1.01 * exact(phi, phi_d, phi_dd)
+        # J_r phi'' is the acceleration with phi' = 0 (the transport term is quadratic in phi')
+        jr_phi_dd = exact(phi, np.zeros_like(phi_d), phi_dd)
+        return jr_phi_dd + 1.01 * (exact(phi, phi_d, phi_dd) - jr_phi_dd)
+
+    monkeypatch.setattr(lagrange_module, "accel_from_rotvec", perturbed)
+    (batched,) = simulate_batch([case], "lagrange", histories=True)
+    reference = simulate(case, "lagrange")
+    # the shared kernel hides the error from the batch-versus-reference comparison ...
+    assert batched.J_M == pytest.approx(reference.J_M, rel=J_RTOL)
+    # ... but not from the oracle
+    scale = np.max(np.abs(torque))
+    deviation = np.max(np.abs(_torque_history(batched, case) - torque)) / scale
+    assert deviation > 10 * TORQUE_ATOL, deviation
+    if term == "whole":
+        assert abs(batched.J_M / oracle - 1.0) > 10 * ORACLE_RTOL

@@ -11,25 +11,19 @@ import pytest
 
 pytest.importorskip("casadi")
 
+from benchmark.casefile import load_case, resolve_case  # noqa: E402
 from solvers.core.attitude import eigen_angle, quat_from_rotvec  # noqa: E402
 from solvers.core.case import Case  # noqa: E402
 from solvers.core.dynamics import angular_acceleration, quat_derivative  # noqa: E402
 from solvers.optimal_control.optimum import OptimumOptions, OptimumResult, solve_optimum  # noqa: E402
 from solvers.optimal_control.transcription_lgr import get_lgr  # noqa: E402
 
-I_SPHERE = 1000.0
-Q0 = [0.0, 0.0, 1.0, 0.0]
-QT = [-0.3829, -0.6621, 0.4139, 0.4936]
+I_SPHERE = 1000.0  # kg m^2, spherical test bodies (the paper cases' own moment is 1000 too)
 
 
 def paper_case(n):
-    """Paper cases 1-3 (Tanygin, EXAMPLES section); spherical moment I_SPHERE."""
-    if n == 1:
-        return Case.build("paper-1", [I_SPHERE] * 3, 180.0, 1.0, Q0, np.radians([0, 0, 0.055]),
-                          QT, qT_next=[-0.3840, -0.6675, 0.4101, 0.4886])
-    inertia = [I_SPHERE] * 3 if n == 2 else [4500.0, 2500.0, 1500.0]
-    return Case.build(f"paper-{n}", inertia, 180.0, 1.0, Q0, np.radians([5.55, 0, 0.055]), QT,
-                      qT_next=[-0.3923, -0.7095, 0.3784, 0.4468])
+    """Paper case ``n`` (1-3) from its one definition, ``cases/paper-<n>.toml``."""
+    return load_case(resolve_case(f"paper-{n}"))
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +32,7 @@ def paper2_global():
 
 
 def test_spherical_rest_to_rest_is_the_eigen_axis_cubic():
-    # analytic (NOTES section 5): J* = 12 I^2 Phi^2 / T^3 for a spherical body, rest to rest
+    # analytic: J* = 12 I^2 Phi^2 / T^3 for a spherical body, rest to rest
     phi, T = np.radians(120.0), 60.0
     qT = quat_from_rotvec(np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0) * phi)
     case = Case.build("sphere", [I_SPHERE] * 3, T, 1.0, [0, 0, 0, 1.0], np.zeros(3), qT,
@@ -109,7 +103,7 @@ def test_paper2_certification(paper2_global):
 def test_paper2_global_search_beats_slerp_guess(paper2_global):
     # Pinned from this solver (I = 1000): slerp guess towards qT as given converges to
     # J = 393.90953 ("this solver, slerp guess"); the global search finds J = 338.82959 on -qT
-    # ("global search"), ~14% lower, as NOTES section 5 says. Assert the ratio, not the digits.
+    # ("global search"), ~14% lower. Assert the ratio, not the digits.
     slerp = solve_optimum(paper_case(2), OptimumOptions(search=False, refine=False,
                                                         second_transcription=False))
     assert slerp.status == "unconverged"  # refinement switched off: not certified
