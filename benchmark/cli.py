@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from solvers.core.case import CaseError
+
 from .cli_options import HelpFormatter, add_common, run_options
 from .errors import InputError
 
@@ -88,6 +90,11 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except CaseError as exc:
+        # Front ends translate a CaseError into the file and key it came from; this catches a
+        # case made by a path that has no file to name, so it is still one line, not a traceback.
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

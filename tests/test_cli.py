@@ -176,3 +176,33 @@ def test_help_exits_cleanly(argv, capsys):
     with pytest.raises(SystemExit) as info:
         main(argv)
     assert info.value.code == 0 and "usage: slewbench" in capsys.readouterr().out
+
+
+def test_a_case_error_without_a_file_is_one_line_and_exit_2(monkeypatch, capsys):
+    """A CaseError that no front end translated still gives ``error: <field>: <what>``."""
+    from benchmark import cli
+    from solvers.core.case import Case
+
+    def make_bad_case(args):
+        Case.build("x", [1.0, 1.0, 3.0], 10.0, 1.0, [0, 0, 0, 1], [0, 0, 0], [0, 0, 0, 1],
+                   wT=[0, 0, 0])
+        return 0
+
+    parser = cli.build_parser()
+    args = parser.parse_args(["run", "paper-1"])
+    args.func = make_bad_case
+    monkeypatch.setattr(cli, "build_parser", lambda: _Fixed(parser, args))
+    assert cli.main(["run", "paper-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: inertia: "), err
+
+
+class _Fixed:
+    def __init__(self, parser, args):
+        self.parser, self.args = parser, args
+
+    def parse_args(self, argv):
+        return self.args
+
+    def print_help(self):
+        self.parser.print_help()
