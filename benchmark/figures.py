@@ -9,9 +9,10 @@ Inputs are the outcomes of :func:`benchmark.run.run_case` keyed by case name (``
 sample grid), the optimum (dense collocation trajectory) and the case.
 
 Conventions: attitudes compared by eigen-angle (deg), rates in deg/s, accelerations in deg/s^2,
-time in s from the start of the slew (the paper's plots start at 10 s; ours at 0). After T
-every trajectory coasts torque-free (NOTES section 4); the near-T figures show that coast up to
-T + dt. Body axes are drawn in inertial components, ``R(q) e_z`` (q inertial to body).
+time in s from the start of the slew (the paper's plots start the slew at 10 s; Figs 9-12 show
+that paper clock on a second axis). After T every trajectory coasts torque-free
+(``docs/interpretation.md``); the near-T figures show that coast up to T + dt. :func:`caption`
+gives each figure's caption (case, clock, claim tested, verdict) for REPORT.md. Body axes are drawn in inertial components, ``R(q) e_z`` (q inertial to body).
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ from solvers.attitude import eigen_angle, rotation_matrix
 from solvers.dynamics import angular_acceleration, propagate_torque_free
 from solvers.sensitivity import scaled_sensitivities
 
-__all__ = ["make_figures", "FIGURES"]
+from .paper_studies import PAPER_START, QUANTITIES, direction_rate
+
+__all__ = ["make_figures", "FIGURES", "STUDY_FIGURES", "caption", "CAPTIONS"]
 
 _STYLE = {
     "lagrange": dict(color="C0", lw=1.4, label="lagrange (Eq 56-59)"),
@@ -74,7 +77,7 @@ def _error_with_coast(outcome):
     """``{name: (t, err_deg)}`` eigen-angle to the target over [0, T + dt].
 
     Up to T the target is qT; after T it is the target's own torque-free coast from (qT, wT),
-    which reaches qT_next at T + dt (NOTES section 4), so the value at T + dt is the error the
+    which reaches qT_next at T + dt (``docs/interpretation.md``), so the value at T + dt is the error the
     paper quotes for Fig 5."""
     case = outcome["case"]
     t_target, q_target = _coast(case, case.qT, case.wT)
@@ -88,48 +91,49 @@ def _error_with_coast(outcome):
 
 
 def fig03(outcomes):
-    lam = np.linspace(0.0, 1.0, 401)
+    """Eqs 60-62 against lambda on a log axis (the slew spends most of its time at small
+    lambda), with the slew time of measurement k (T = 180 s, dt = 1 s) on the top axis."""
+    T, dt = 180.0, 1.0
+    lam = np.geomspace(dt / T, 1.0, 600)
     s = scaled_sensitivities(lam)
-    fig, ax = _figure()
+    fig, ax = _figure(size=(6.8, 4.2))
     ax = ax[0, 0]
-    ax.plot(lam, s["S_r_kk"], label=r"$S_{r,k|k}$ (initial slope, Eq 60)")
-    ax.plot(lam, s["S_p_kN"], label=r"$S_{p,k|N}$ (displacement, Eq 61)")
-    ax.plot(lam, s["S_r_kN"], label=r"$S_{r,k|N}$ (final slope, Eq 62)")
+    ax.semilogx(lam, s["S_r_kk"], label=r"$S_{r,k|k}$ (initial slope, Eq 60)")
+    ax.semilogx(lam, s["S_p_kN"], label=r"$S_{p,k|N}$ (displacement, Eq 61)")
+    ax.semilogx(lam, s["S_r_kN"], label=r"$S_{r,k|N}$ (final slope, Eq 62)")
     ax.axhline(1.0, color="0.5", lw=0.8, ls=":", label="constant-acceleration trajectory")
     ax.axhline(4.0, color="r", lw=0.8, ls="--", label="4x constant acceleration (paper)")
-    ax.set_xlabel(r"$\lambda = \Delta t / T_k$ (sample period / remaining time) [-]")
+    ax.set_xlabel(r"$\lambda = \Delta t / T_k$ (sample period / remaining time) [-], log scale")
     ax.set_ylabel("scaled sensitivity of $\\ddot{\\varphi}$ [-]")
-    ax.set_xlim(0, 1)
+    ax.set_xlim(dt / T, 1)
     ax.set_ylim(0, 4.4)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title("Fig 3: scaled sensitivity of the rotation-vector acceleration")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="center left")
+    top = ax.twiny()
+    top.set_xscale("log")
+    top.set_xlim(ax.get_xlim())
+    times = [0, 90, 150, 170, 175, 178, 179]
+    top.set_xticks([dt / (T - tk) for tk in times])
+    top.set_xticklabels([f"{tk:g}" for tk in times], fontsize=8)
+    top.minorticks_off()
+    top.set_xlabel(f"slew time of measurement k [s] (T = {T:g} s, dt = {dt:g} s)", fontsize=9)
+    ax.set_title("Fig 3: scaled sensitivity of the rotation-vector acceleration", fontsize=10)
     return fig
 
 
-def _error_figure(outcomes, names, near_end, title):
+def _error_figure(outcomes, names, title):
     fig, axes = _figure(1, len(names), size=(6.4 if len(names) == 1 else 10.0, 4.0))
     for ax, cname in zip(axes[0], names):
         outcome = outcomes[cname]
         case = outcome["case"]
-        T, dt = case.duration, case.sample_period
+        T = case.duration
         for name, (t, err) in _error_with_coast(outcome).items():
-            if near_end:
-                m = t >= T - 5 * dt
-                ax.semilogy(t[m], np.maximum(err[m], 1e-12), **_STYLE[name])
-            else:
-                ax.plot(t, err, **_STYLE[name])
-        if near_end:
-            limit = 1e-4 * np.degrees(case.slew_angle)
-            ax.axhline(limit, color="r", lw=0.8, ls="--", label="0.01% of slew angle")
-            ax.axvline(T, color="0.5", lw=0.6)
-            ax.axvline(T + dt, color="0.5", lw=0.6, ls=":")
-            ax.set_xlim(T - 5 * dt, T + dt)
-            ax.set_ylabel("error eigen-angle to target [deg] (log)")
-        else:
-            ax.set_xlim(0, T + dt)
-            ax.set_ylabel("error eigen-angle to target [deg]")
-        ax.set_xlabel("time since slew start [s]")
+            ax.plot(t, err, **_STYLE[name])
+        _mark_folds(ax, _error_with_coast(outcome).get("lagrange"))
+        ax.set_xlim(0, T + case.sample_period)
+        ax.set_ylim(0, None)
+        ax.set_ylabel("error eigen-angle to target [deg]")
+        ax.set_xlabel("slew time [s]")
         ax.set_title(cname, fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
@@ -137,24 +141,83 @@ def _error_figure(outcomes, names, near_end, title):
     return fig
 
 
+def _mark_folds(ax, err):
+    """Mark where the eigen-angle folds at 180 deg (the remaining rotation passes half a turn:
+    the angle to the target is at most 180 deg, so the curve turns back there)."""
+    if err is None:
+        return
+    t, y = err
+    i = [j for j in range(1, len(y) - 1) if y[j] > 175 and y[j] >= y[j - 1] and y[j] >= y[j + 1]]
+    for n, j in enumerate(i):
+        ax.axvline(t[j], color="m", lw=0.7, ls="-.",
+                   label="180 deg fold (lagrange)" if n == 0 else None)
+        ax.annotate(f"fold {t[j]:.0f} s", (t[j], y[j]), xytext=(4, -12),
+                    textcoords="offset points", fontsize=7, color="m")
+
+
+def _near_end_figure(outcomes, names, title):
+    """Error near T. Top: a linear zoom on the threshold claim, [T - 0.3 dt, T + dt] and 0 to
+    3x the 0.01% threshold, every law and case. Bottom: the torque-free coast after T alone, on
+    log-log axes of time since T, drawn from its own dense samples (no cliff from the output
+    grid at T, no empty decades below the data)."""
+    fig, axes = _figure(2, 1, size=(7.0, 6.6))
+    lin, log = axes[0, 0], axes[1, 0]
+    alt = {"lagrange": "C3", "osculating": "C2", "optimum": "0.45"}
+    T = dt = None
+    for cname in names:
+        outcome = outcomes[cname]
+        case = outcome["case"]
+        T, dt = case.duration, case.sample_period
+        for name, (t, err) in _error_with_coast(outcome).items():
+            style = dict(_STYLE[name])
+            if len(names) > 1:
+                style["label"] = f"{cname}: {style['label']}"
+                if cname == names[1]:
+                    style["color"] = alt[name]
+            m = t >= T - 0.3 * dt
+            lin.plot(t[m], err[m], **style)
+            after = (t > T) & (err > 0)
+            if name == "lagrange" and np.any(after):
+                log.loglog(t[after] - T, err[after], **style)
+                log.annotate(f"{err[after][-1]:.2e} deg at T + dt", (dt, err[after][-1]),
+                             xytext=(-100, -14), textcoords="offset points", fontsize=7)
+    limit = 1e-4 * np.degrees(outcomes[names[0]]["case"].slew_angle)
+    for ax in (lin, log):
+        ax.axhline(limit, color="r", lw=0.8, ls="--", label="0.01% of slew angle")
+        ax.grid(alpha=0.3, which="both")
+    lin.axvline(T, color="0.5", lw=0.6)
+    lin.axvline(T + dt, color="0.5", lw=0.6, ls=":")
+    lin.set_xlim(T - 0.3 * dt, T + dt)
+    lin.set_ylim(0, 3 * limit if len(names) == 1 else 40 * limit)
+    lin.set_xlabel("slew time [s] (T solid, T + dt dotted)")
+    lin.set_ylabel("error to target [deg] (linear zoom)")
+    lin.legend(fontsize=7, ncol=2 if len(names) > 1 else 1, loc="upper center")
+    log.set_xlim(dt / 40, dt)
+    log.set_xlabel("time since T [s] (torque-free coast), log")
+    log.set_ylabel("lagrange error to the coasting target [deg], log", fontsize=8)
+    log.legend(fontsize=7, loc="lower right")
+    fig.suptitle(title, fontsize=11)
+    return fig
+
+
 def fig04(outcomes):
-    return _error_figure(outcomes, ["paper-1"], False,
-                         "Fig 4: error eigen-angle relative to target attitude")
+    return _error_figure(outcomes, ["paper-1"],
+                         "Fig 4: error eigen-angle relative to target attitude (paper-1)")
 
 
 def fig05(outcomes):
-    return _error_figure(outcomes, ["paper-1"], True,
-                         "Fig 5: error near the end of the slew (coast after T)")
+    return _near_end_figure(outcomes, ["paper-1"],
+                            "Fig 5: error near the end of the slew, paper-1 (coast after T)")
 
 
 def fig07(outcomes):
-    return _error_figure(outcomes, ["paper-2", "paper-3"], False,
+    return _error_figure(outcomes, ["paper-2", "paper-3"],
                          "Fig 7: error eigen-angle relative to target attitude (agile)")
 
 
 def fig08(outcomes):
-    return _error_figure(outcomes, ["paper-2", "paper-3"], True,
-                         "Fig 8: error near the end of the agile slews (coast after T)")
+    return _near_end_figure(outcomes, ["paper-2", "paper-3"],
+                            "Fig 8: error near the end of the agile slews, cases 2 and 3")
 
 
 def _jr(case, t, w, M):
@@ -169,20 +232,28 @@ def fig06(outcomes):
     for ax, cname in zip(axes[0], names):
         case = outcomes[cname]["case"]
         for name, (t, q, w, M) in _trajectories(outcomes[cname]).items():
-            ax.plot(t, np.degrees(_jr(case, t, w, M)), **_STYLE[name])
-        ax.set_xlabel("time since slew start [s]")
-        ax.set_ylabel(r"$J_r(t)=\int_0^t|\dot\omega|d\tau$ [deg/s]")
+            ax.plot(t, _jr(case, t, w, M), **_STYLE[name])
+        ax.set_xlabel("slew time [s]")
+        ax.set_ylabel(r"$J_r(t)=\int_0^t|\dot\omega|d\tau$ [rad/s]")
         ax.set_title(cname, fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Fig 6: kinematic performance measure Jr(t) (Eq 64)", fontsize=11)
+    fig.suptitle("Fig 6: kinematic performance measure Jr(t) (Eq 64), rad/s as in the table",
+                 fontsize=11)
     return fig
+
+
+def _paper_clock_axis(ax):
+    top = ax.secondary_xaxis("top", functions=(lambda t: t + PAPER_START,
+                                               lambda t: t - PAPER_START))
+    top.set_xlabel("paper clock [s] (slew starts at 10 s)", fontsize=8)
+    top.tick_params(labelsize=8)
 
 
 def _desired_error(outcomes, cname, key, small, title, unit):
     outcome = outcomes[cname]
     sim = outcome["laws"].get("lagrange")
-    fig, axes = _figure(size=(7.0, 4.0))
+    fig, axes = _figure(size=(7.0, 4.2))
     ax = axes[0, 0]
     if sim is None or sim.status != "ok":
         ax.text(0.5, 0.5, "lagrange did not run", ha="center", transform=ax.transAxes)
@@ -193,17 +264,29 @@ def _desired_error(outcomes, cname, key, small, title, unit):
     err = np.degrees(h["w_des" if key == "w" else "w_dot_des"] - actual)
     for i, axis in enumerate("xyz"):
         ax.plot(t, err[:, i], lw=0.8, label=f"{axis} (body)")
+    dt = outcome["case"].sample_period
     if small:
         # zoom past the start-up transient (the first 3 sample periods)
-        late = err[t >= 3 * outcome["case"].sample_period]
+        late = err[t >= 3 * dt]
         finite = np.abs(late[np.isfinite(late)])
         lim = 1.15 * float(np.max(finite)) if finite.size and np.max(finite) > 0 else 1.0
         ax.set_ylim(-lim, lim)
+    else:
+        # the start-up transient is over in a few sample periods: show it in an inset
+        inset = ax.inset_axes([0.56, 0.1, 0.41, 0.36])
+        m = t <= 5 * dt
+        for i in range(3):
+            inset.plot(t[m], err[m, i], lw=0.8)
+        inset.set_xlim(0, 5 * dt)
+        inset.set_title("first 5 s", fontsize=7)
+        inset.tick_params(labelsize=6)
+        inset.grid(alpha=0.3)
     ax.set_xlim(0, outcome["case"].duration)
-    ax.set_xlabel("time since slew start [s]")
+    ax.set_xlabel("slew time [s]")
+    _paper_clock_axis(ax)
     ax.set_ylabel(unit)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, ncol=3)
+    ax.legend(fontsize=8, ncol=3, loc="lower left" if not small else "upper left")
     ax.set_title(f"{title} ({cname}, lagrange law{', small scale' if small else ''})",
                  fontsize=10)
     return fig
@@ -218,8 +301,44 @@ def fig09(outcomes):
 
 
 def fig10(outcomes):
-    return _desired_error(outcomes, _AGILE, "w", True, "Fig 10: desired - actual rate",
-                          r"$\hat\omega-\omega$ [deg/s]")
+    """Small-scale rate error of cases 3 and 2 with the paper's explanation overlaid: how fast
+    the body-frame direction of the rate turns, |d/dt (w/|w|)|; 120 s on the paper's clock
+    marked."""
+    names = [n for n in (_AGILE, "paper-2") if n in outcomes]
+    fig, axes = _figure(len(names), 1, size=(7.4, 3.4 * len(names)))
+    for ax, cname in zip(axes[:, 0], names):
+        outcome = outcomes[cname]
+        sim = outcome["laws"].get("lagrange")
+        if sim is None or sim.status != "ok":
+            continue
+        h = sim.history
+        t = h["t"]
+        dt = outcome["case"].sample_period
+        err = np.degrees(h["w_des"] - h["w"])
+        for i, axis in enumerate("xyz"):
+            ax.plot(t, err[:, i], lw=0.8, label=fr"$\hat\omega-\omega$ {axis} (body)")
+        late = np.abs(err[t >= 3 * dt])
+        lim = 1.15 * float(np.nanmax(late))
+        ax.set_ylim(-2.1 * lim, lim)  # room below the curves for the legend
+        ax.set_xlim(0, outcome["case"].duration)
+        ax.axvline(120 - PAPER_START, color="r", lw=0.8, ls="--",
+                   label="120 s on the paper clock")
+        ax.set_ylabel("[deg/s] (start-up spike clipped)", fontsize=8)
+        ax.grid(alpha=0.3)
+        turn = ax.twinx()
+        turn.plot(t, np.degrees(direction_rate(t, h["w"])), color="0.35", lw=1.0, ls=":",
+                  label=r"$|d/dt\,(\omega/|\omega|)|$ body frame")
+        turn.set_ylabel("rate-direction turn [deg/s]", fontsize=8)
+        turn.set_ylim(0, None)
+        hs, ls_ = ax.get_legend_handles_labels()
+        h2, l2 = turn.get_legend_handles_labels()
+        ax.legend(hs + h2, ls_ + l2, fontsize=7, ncol=2, loc="lower left")
+        ax.set_title(f"{cname}", fontsize=9)
+        _paper_clock_axis(ax)
+    axes[-1, 0].set_xlabel("slew time [s]")
+    fig.suptitle("Fig 10: desired - actual rate, small scale, with the rate-direction turn rate",
+                 fontsize=10)
+    return fig
 
 
 def fig11(outcomes):
@@ -233,27 +352,100 @@ def fig12(outcomes):
 
 
 def fig13(outcomes):
+    """Body Z axis on the unit sphere from two opposite viewpoints; the part of each path on
+    the hemisphere facing away from the viewer is drawn faint and dashed."""
     outcome = outcomes[_AGILE]
-    fig, axes = _figure(1, 2, size=(10.0, 4.8), subplot_kw={"projection": "3d"})
+    fig, axes = _figure(1, 2, size=(10.5, 5.2), subplot_kw={"projection": "3d"})
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
-    for ax, view in zip(axes[0], ((25, -60), (25, 120))):
+    views = (((25, -60), "view from azimuth -60 deg, elevation 25 deg"),
+             ((25, 120), "opposite side: azimuth 120 deg, elevation 25 deg"))
+    for ax, ((elev, azim), label) in zip(axes[0], views):
         ax.plot_wireframe(np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v),
-                          color="0.85", lw=0.4)
+                          color="0.88", lw=0.4)
+        e, a = np.radians(elev), np.radians(azim)
+        toward = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
         for name, (t, q, w, M) in _trajectories(outcome).items():
             z = rotation_matrix(q)[:, :, 2]
-            ax.plot(z[:, 0], z[:, 1], z[:, 2], **_STYLE[name])
-            ax.scatter(*z[0], color=_STYLE[name]["color"], marker="o", s=12)
-            ax.scatter(*z[-1], color=_STYLE[name]["color"], marker="s", s=12)
+            front = z @ toward >= 0
+            st = dict(_STYLE[name])
+            label_ = st.pop("label")
+            zf, zb = z.copy(), z.copy()
+            zf[~front] = np.nan
+            zb[front] = np.nan
+            ax.plot(zf[:, 0], zf[:, 1], zf[:, 2], **st, label=f"{label_} (front)")
+            st.update(alpha=0.35, ls=(0, (2, 2)))
+            ax.plot(zb[:, 0], zb[:, 1], zb[:, 2], **st)
+        z0 = rotation_matrix(outcome["case"].q0)[:, 2]
+        zT = rotation_matrix(outcome["case"].qT)[:, 2]
+        ax.scatter(*z0, color="g", marker="o", s=60, depthshade=False, label="start (q0)")
+        ax.scatter(*zT, color="r", marker="X", s=70, depthshade=False, label="end (qT)")
         ax.set_xlabel("X inertial [-]")
         ax.set_ylabel("Y inertial [-]")
         ax.set_zlabel("Z inertial [-]")
         ax.set_box_aspect((1, 1, 1))
         for setter in (ax.set_xticks, ax.set_yticks, ax.set_zticks):
-            setter([-1.0, -0.5, 0.0, 0.5, 1.0])
-        ax.view_init(*view)
+            setter([-1.0, 0.0, 1.0])
+        ax.view_init(elev, azim)
+        ax.set_title(label, fontsize=9)
     axes[0, 0].legend(fontsize=7, loc="upper left")
-    fig.suptitle(f"Fig 13: body Z axis on the unit sphere ({_AGILE}; o start, s end)",
-                 fontsize=11)
+    fig.suptitle(f"Fig 13: body Z axis on the unit sphere ({_AGILE}); faint dashed = far "
+                 "hemisphere", fontsize=11)
+    return fig
+
+
+def fig10b(outcomes, studies):
+    """|w^ - w| of case 3 under the readings of the paper's examples, paper clock, with the
+    rate-direction turn rate and 120 s marked."""
+    study = (studies or {}).get("rate")
+    if study is None:
+        return None
+    labels = [k for k in study["histories"] if not k.startswith(("rounding", "inertia"))]
+    fig, axes = _figure(len(labels), 1, size=(7.4, 2.3 * len(labels)), sharex=True)
+    for ax, label in zip(axes[:, 0], labels):
+        t, err, turn = study["histories"][label]
+        ax.semilogy(t, np.maximum(err, 1e-7), color="C0", lw=0.9, label=r"$|\hat\omega-\omega|$")
+        ax.axvline(120, color="r", lw=0.8, ls="--", label="120 s")
+        ax.set_ylim(1e-5, 0.3)
+        ax.set_ylabel("[deg/s]", fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+        tw = ax.twinx()
+        tw.plot(t, turn, color="0.35", lw=0.9, ls=":", label="rate-direction turn")
+        tw.set_ylim(0, None)
+        tw.set_ylabel("turn [deg/s]", fontsize=8)
+        ax.set_title(label, fontsize=9)
+        hs, ls_ = ax.get_legend_handles_labels()
+        h2, l2 = tw.get_legend_handles_labels()
+        ax.legend(hs + h2, ls_ + l2, fontsize=7, ncol=3, loc="upper right")
+    axes[-1, 0].set_xlim(0, 190)
+    axes[-1, 0].set_xlabel("paper clock [s]")
+    fig.suptitle(f"Figs 9-10 check: {study['case']} rate error under each reading", fontsize=10)
+    return fig
+
+
+def fig14(outcomes, studies):
+    """Log-log convergence of the Lagrange law to the osculating law (largest differences
+    over the slew) with the fitted order per case in the legend."""
+    conv = (studies or {}).get("convergence")
+    if conv is None:
+        return None
+    fig, axes = _figure(2, 2, size=(9.0, 7.0))
+    colors = {"paper-1": "C0", "paper-2": "C1", "paper-3": "C2"}
+    for ax, (key, label) in zip(axes.ravel(), QUANTITIES.items()):
+        for cname, order in conv["orders"].items():
+            rows = [r for r in conv["rows"] if r["case"] == cname and key in r]
+            dts = np.array([r["dt"] for r in rows])
+            vals = np.array([r[key] for r in rows])
+            ax.loglog(dts, vals, "o-", color=colors.get(cname), ms=4, lw=1.0,
+                      label=f"{cname}: order {order[key]:.2f}" if order[key] else cname)
+            if cname == "paper-1":
+                ax.loglog(dts, 0.3 * vals[0] * dts / dts[0], color="0.4", lw=1.0, ls="--",
+                          label="slope 1 (reference)")
+        ax.set_xlabel("sample period dt [s]")
+        ax.set_ylabel(f"max difference, {label}")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle("Lagrange law vs osculating law as dt -> 0 (largest difference over [0, T])",
+                 fontsize=10)
     return fig
 
 
@@ -271,8 +463,52 @@ FIGURES = {
     "fig13_body_z_sphere": fig13,
 }
 
+#: figures drawn from the studies of :mod:`benchmark.paper_studies` (``(outcomes, studies)``)
+STUDY_FIGURES = {
+    "fig10b_rate_error_readings": fig10b,
+    "fig14_dt_convergence": fig14,
+}
 
-def make_figures(outcomes, out_dir, dpi=110, pdf=True):
+#: per figure: (case, clock, claim sources it tests as they appear in the claims table)
+CAPTIONS = {
+    "fig03_sensitivity": ("analytic, Eqs 60-62", "lambda = dt/T_k on a log axis; top axis: slew "
+                          "time of measurement k for T = 180 s, dt = 1 s", ("Fig 3",)),
+    "fig04_error_paper1": ("paper-1", "slew time", ("Fig 4",)),
+    "fig05_error_near_T_paper1": ("paper-1", "slew time; torque-free coast after T", ("Fig 5",)),
+    "fig06_Jr": ("paper-1, paper-2, paper-3", "slew time", ("Fig 6",)),
+    "fig07_error_agile": ("paper-2, paper-3", "slew time; magenta lines mark the 180 deg folds "
+                          "of the eigen-angle", ("Fig 7",)),
+    "fig08_error_near_T_agile": ("paper-2 and paper-3 overlaid", "slew time; coast after T",
+                                 ("Fig 8",)),
+    "fig09_rate_error": ("paper-3", "slew time (paper clock on top); inset: the start-up "
+                         "transient", ("Figs 9-10",)),
+    "fig10_rate_error_small": ("paper-3 and paper-2", "slew time (paper clock on top); red line "
+                               "at 120 s paper clock", ("Figs 9-10",)),
+    "fig10b_rate_error_readings": ("paper-3 under each reading of the examples", "paper clock",
+                                   ("Figs 9-10",)),
+    "fig11_accel_error": ("paper-3", "slew time (paper clock on top); inset: the start-up "
+                          "transient", ("Figs 11-12",)),
+    "fig12_accel_error_small": ("paper-3", "slew time (paper clock on top)", ("Figs 11-12",)),
+    "fig13_body_z_sphere": ("paper-3", "whole slew, start and end marked", ()),
+    "fig14_dt_convergence": ("paper-1, paper-2, paper-3", "dt = 2 ... 0.05 s",
+                             ("Eqs 37-48 limit",)),
+}
+
+
+def caption(name, claims):
+    """REPORT.md caption of figure ``name``: case, clock, the claims it tests and their verdicts."""
+    case, clock, sources = CAPTIONS.get(name, ("-", "-", ()))
+    tested = [c for c in claims if c["source"] in sources]
+    text = f"*{name}* -- case: {case}; clock: {clock}."
+    if tested:
+        text += " Tests: " + "; ".join(f"\"{c['claim']}\" -- **{c['verdict']}**"
+                                       for c in tested) + "."
+    else:
+        text += " Illustration (the paper states no quantitative claim for it)."
+    return text
+
+
+def make_figures(outcomes, out_dir, dpi=110, pdf=True, studies=None):
     """Draw every figure into ``out_dir``; returns the list of written paths.
 
     Each file is rendered in memory and written with :func:`benchmark.io.atomic_write_bytes`
@@ -285,8 +521,12 @@ def make_figures(outcomes, out_dir, dpi=110, pdf=True):
 
     out_dir = Path(out_dir)
     paths = []
-    for name, func in FIGURES.items():
-        fig = func(outcomes)
+    drawn = [(name, func(outcomes)) for name, func in FIGURES.items()]
+    drawn += [(name, func(outcomes, studies)) for name, func in STUDY_FIGURES.items()]
+    order = {n: i for i, n in enumerate(CAPTIONS)}
+    for name, fig in sorted(drawn, key=lambda item: order.get(item[0], len(order))):
+        if fig is None:
+            continue
         for ext in (("png", "pdf") if pdf else ("png",)):
             meta = {"Software": None} if ext == "png" else {"Creator": None, "Producer": None,
                                                              "CreationDate": None}

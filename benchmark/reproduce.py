@@ -19,8 +19,13 @@ optimum (:func:`benchmark.run.run_case`) and writes into DIR
 * ``REPORT.md`` -- every quantitative claim of the paper beside our measured value and a
   verdict, the errata and the interpretation choices.
 
-Every file is written atomically. Conventions: NOTES section 2 (angles in deg, rates deg/s,
-J_M in N^2 m^2 s, no 1/2 factor).
+* ``dt_convergence.{csv,md}`` -- Lagrange against osculating for dt = 2 ... 0.05 s on every case
+  (:func:`benchmark.paper_studies.dt_convergence`); the Figs 9-10 readings study and the further
+  findings go into ``summary.json`` and REPORT.md (:mod:`benchmark.paper_studies`).
+
+Every file is written atomically. Conventions: ``docs/conventions.md`` (angles in deg, rates
+deg/s, J_M in N^2 m^2 s, no 1/2 factor); errata and interpretation choices come from
+:mod:`benchmark.paper_notes`.
 """
 
 from __future__ import annotations
@@ -38,6 +43,8 @@ from .tables import format_markdown
 __all__ = ["reproduce", "add_parser", "PAPER_CASES", "measure_claims", "table_csv_rows"]
 
 PAPER_CASES = ("paper-1", "paper-2", "paper-3")
+#: the fixed vocabulary of every verdict in REPORT.md
+VERDICTS = ("holds", "holds partly", "fails", "not reproduced")
 DEFAULT_DT_VALUES = (0.25, 0.5, 1.0, 2.0)
 
 
@@ -69,8 +76,11 @@ def _peak_times(t, e, split):
     return out
 
 
-def measure_claims(outcomes, audits, dt_study=None):
-    """The paper's quantitative claims with our measured value and a verdict (list of dicts)."""
+def measure_claims(outcomes, audits, convergence=None, rate_study=None, findings=None,
+                   breakdown=None):
+    """The paper's quantitative claims with our measured value and a verdict (list of dicts).
+
+    Every verdict is one of :data:`VERDICTS`; ``note`` says why when it is not plain."""
     from solvers.sensitivity import scaled_sensitivities
 
     from .figures import _error_with_coast, _jr
@@ -78,6 +88,8 @@ def measure_claims(outcomes, audits, dt_study=None):
     claims = []
 
     def add(claim, source, measured, verdict, note=""):
+        if verdict not in VERDICTS:
+            raise ValueError(f"verdict {verdict!r} not one of {VERDICTS}")
         claims.append(dict(claim=claim, source=source, measured=measured, verdict=verdict,
                            note=note))
 
@@ -89,14 +101,14 @@ def measure_claims(outcomes, audits, dt_study=None):
         "through a control point", "Fig 3, Eqs 60-62",
         f"max over lambda in [0,1]: S_r(k|k) = {smax['S_r_kk']:.4f} (at lambda -> 0), "
         f"S_p(k|N) = {smax['S_p_kN']:.4f}, S_r(k|N) = {smax['S_r_kN']:.4f}",
-        "holds (bound 4 attained only in the limit dt/T_k -> 0)")
+        "holds", "the bound 4 is attained only in the limit dt/T_k -> 0")
     i_min = int(np.argmin(s["S_r_kN"]))
     add("Acceleration becomes less sensitive to the control points as the slew progresses "
         "(lambda grows)", "Fig 3",
         f"S_r(k|k) and S_p(k|N) decrease monotonically; S_r(k|N) falls to "
         f"{s['S_r_kN'][i_min]:.4f} at lambda = {lam[i_min]:.3f}, then rises to "
         f"{s['S_r_kN'][-1]:.3f} at lambda = 1",
-        "partly: not for the final-slope sensitivity S_r(k|N)")
+        "holds partly", "not for the final-slope sensitivity S_r(k|N)")
 
     if "paper-1" in outcomes:
         o = outcomes["paper-1"]
@@ -105,10 +117,16 @@ def measure_claims(outcomes, audits, dt_study=None):
         ang = float(np.degrees(case.slew_angle))
         if m.get("err_T_next_deg") is not None:
             frac = m["err_T_next_deg"] / ang
+            fixed = (findings or {}).get("paper-1")
+            against_fixed = "" if fixed is None else (
+                f"; against the fixed qT instead: {fixed['miss_fixed_qT_at_T_next_deg']:.3f} deg "
+                f"= {fixed['miss_fixed_qT_at_T_next_deg'] / ang:.2%}")
             add("Case 1: error at the next measurement after T (T + dt) < 0.01% of the total "
                 "slew angle", "Fig 5",
-                f"{m['err_T_next_deg']:.3e} deg = {frac:.3%} of {ang:.2f} deg",
-                "holds" if frac < 1e-4 else "fails")
+                f"{m['err_T_next_deg']:.3e} deg = {frac:.3%} of {ang:.2f} deg against qT_next, "
+                f"the target's own torque-free coast from (qT, wT){against_fixed}",
+                "holds" if frac < 1e-4 else "fails",
+                "the paper's error after T is read as the error to the coasting target")
             add("Case 1: target attitude at T reached with very good accuracy", "Figs 4-5",
                 f"{m['err_T_deg']:.2e} deg at T (lagrange)", "holds")
         err = _error_with_coast(o).get("lagrange")
@@ -127,7 +145,8 @@ def measure_claims(outcomes, audits, dt_study=None):
                 mono = "decreases monotonically"
             add("Case 1: error angle decreases steadily and almost linearly", "Fig 4",
                 f"{mono}; largest deviation from the straight line = {lin:.1%} of the initial "
-                "error", "holds" if lin < 0.1 else "roughly (visible S-shaped curvature)")
+                "error", "holds" if lin < 0.1 else "holds partly",
+                "" if lin < 0.1 else "visible S-shaped curvature")
         sim = o["laws"].get("lagrange")
         if sim is not None and sim.status == "ok":
             h = sim.history
@@ -135,7 +154,8 @@ def measure_claims(outcomes, audits, dt_study=None):
             lin = _linearity(h["t"], jr)
             add("Case 1: Jr(t) slightly curved but close to linear", "Fig 6, Eq 64",
                 f"largest deviation from the chord = {lin:.1%} of Jr(T) = "
-                f"{np.degrees(jr[-1]):.4g} deg/s", "holds" if lin < 0.1 else "curved")
+                f"{np.degrees(jr[-1]):.4g} deg/s", "holds" if lin < 0.1 else "holds partly",
+                "" if lin < 0.1 else "more than slightly curved")
     if "paper-2" in outcomes and "paper-3" in outcomes:
         lin = {}
         for n in ("paper-2", "paper-3"):
@@ -179,33 +199,53 @@ def measure_claims(outcomes, audits, dt_study=None):
             rex = float(np.max(np.linalg.norm(lhs + quad, axis=1))) / scale
             add("paper-3: rate-error dynamics I e' + e x I w + w x I e + e x h = 0", "Eq 63",
                 f"max residual / max |I e'| = {r63:.2e} as printed; {rex:.1e} with the "
-                "omitted quadratic term e x I e", "holds to first order in e only",
-                "Eq 63 is the linearisation; the exact error dynamics add e x I e")
-    for n in ("paper-3", "paper-2"):
-        if n not in outcomes:
-            continue
-        sim = outcomes[n]["laws"].get("lagrange")
-        if sim is None or sim.status != "ok":
-            continue
-        h = sim.history
-        pw = _peak_times(h["t"], h["w_des"] - h["w"], 20.0)
-        pa = _peak_times(h["t"], h["w_dot_des"] - h["w_dot"], 20.0)
-        if "late" in pw and "early" in pw:
-            add(f"{n}: rate error small with two spikes, initial phase and about 120 s",
-                "Figs 9-10", f"largest |w^ - w| before 20 s: {np.degrees(pw['early'][1]):.2e} "
-                f"deg/s at {pw['early'][0]:.1f} s; after: {np.degrees(pw['late'][1]):.2e} deg/s "
-                f"at {pw['late'][0]:.1f} s ({pw['late'][0] + 10:.0f} s on the paper's clock, "
-                "which starts the slew at 10 s)",
-                "holds" if abs(pw["late"][0] - 120) <= 15 else
-                f"spike at {pw['late'][0]:.0f} s, not ~120 s")
+                "omitted quadratic term e x I e", "holds partly",
+                "first order in e only: Eq 63 is the linearisation; the exact error dynamics "
+                "add e x I e")
+    if rate_study is not None:
+        add("Rate error small with two spikes, the initial phase and about 120 s, where the "
+            "body-frame rate direction changes fast", "Figs 9-10", rate_study["measured"],
+            rate_study["verdict"], rate_study["why"])
+    if "paper-3" in outcomes:
+        sim = outcomes["paper-3"]["laws"].get("lagrange")
+        if sim is not None and sim.status == "ok":
+            h = sim.history
+            pa = _peak_times(h["t"], h["w_dot_des"] - h["w_dot"], 20.0)
             wmax = np.degrees(np.nanmax(np.linalg.norm(h["w_des"] - h["w"], axis=1)))
             amax = np.degrees(np.nanmax(np.linalg.norm(h["w_dot_des"] - h["w_dot"], axis=1)))
-            add(f"{n}: acceleration errors similar behaviour, smaller scale", "Figs 11-12",
+            zero2 = ""
+            sim2 = outcomes.get("paper-2", {}).get("laws", {}).get("lagrange")
+            if sim2 is not None and sim2.status == "ok":
+                a2 = np.degrees(np.nanmax(np.linalg.norm(sim2.history["w_dot_des"]
+                                                         - sim2.history["w_dot"], axis=1)))
+                zero2 = (f"; on the spherical case 2 the acceleration error is {a2:.1e} deg/s^2 "
+                         "(identically zero up to round-off), so Figs 11-12 are of case 3")
+            add("paper-3: acceleration errors entirely similar behaviour, smaller scale",
+                "Figs 11-12",
                 f"max |w^' - w'| = {amax:.2e} deg/s^2 (late peak at {pa.get('late', (0, 0))[0]:.1f}"
-                f" s) vs max |w^ - w| = {wmax:.2e} deg/s",
-                ("identically zero: spherical body, so Figs 11-12 must be of case 3"
-                 if amax < 1e-9 else "holds (numerically smaller)") if amax < wmax else "fails",
+                f" s slew time) vs max |w^ - w| = {wmax:.2e} deg/s{zero2}",
+                "holds" if amax < wmax else "fails",
                 "different units: the comparison is of the plotted numbers, as in the paper")
+    if findings:
+        miss = {n: f["miss_T_next_deg"] for n, f in findings.items() if f}
+        add("The guidance law passes through the attitude at the first measurement after T "
+            "(T + dt)", "text after Eq 59",
+            ", ".join(f"{n}: misses qT_next by {v:.2g} deg" for n, v in miss.items()),
+            "fails" if max(miss.values()) > 1e-6 else "holds",
+            "after T the body coasts torque-free with the rate it has, which is not wT")
+    if breakdown:
+        slow = breakdown.get("paper-1 with case-3 inertia")
+        parts = "; ".join(f"{n}: |w x (I w + h)| / |I w^'| = {b['gyro_over_accel']:.2g} (L2 over "
+                          f"the slew), peaks {b['gyro_max']:.3g} vs {b['accel_max']:.3g} N m"
+                          for n, b in breakdown.items())
+        ok = slow is not None and slow["gyro_over_accel"] < 0.1
+        add("The rotation-vector acceleration dominates the commanded torque for slow, "
+            "well-sampled slews", "before Eq 60", parts, "holds" if ok else "holds partly",
+            "true only trivially on the spherical cases 1-2 (no gyroscopic torque); the slow "
+            "test is case 1's boundary conditions on case 3's body, where the gyroscopic term "
+            "is still "
+            + (f"{slow['gyro_over_accel']:.0%} of the acceleration term" if slow else "unknown")
+            + "; on the agile case 3 the two are comparable")
     gaps = {n: e[n]["laws"].get("lagrange", {}).get("gap") for n in e}
     gm = {n: e[n]["laws"].get("lagrange", {}).get("gap_matched") for n in e}
     if all(v is not None for v in gaps.values()) and gaps:
@@ -214,93 +254,187 @@ def measure_claims(outcomes, audits, dt_study=None):
             "lagrange gap / gap_matched: " + "; ".join(
                 f"{n}: {gaps[n]:+.2%} / {gm[n]:+.2%}" if gm[n] is not None else
                 f"{n}: {gaps[n]:+.2%}" for n in gaps),
-            "holds for case 1 (<1% matched); agile cases 2-3 are far from optimal" if
-            gm.get("paper-1") is not None and abs(gm["paper-1"]) < 0.01 else "check")
+            "holds" if gm.get("paper-1") is not None and abs(gm["paper-1"]) < 0.01 else "fails",
+            "case 1 within 1% (matched gap); the agile cases 2-3 are far from optimal")
     for n, a in audits.items():
         if a is None:
             continue
         add(f"{n}: the 4-point Lagrange cubic is the least-curved path through its four points",
             "Eqs 49-51", f"J_min/J_cubic = {a['ratio_total']:.4f} on [-dt, T+dt] "
-            "(natural spline)", "fails (a natural spline is less curved)" if
-            a["ratio_total"] < 1 - 1e-6 else "holds",
-            "Eq 49 on [0, T] with four point constraints is degenerate (infimum 0)")
-    if dt_study is not None:
-        lag = [r for r in dt_study["rows"] if r["law"] == "lagrange"]
-        osc = [r for r in dt_study["rows"] if r["law"] == "osculating"]
-        if lag and osc:
-            add("Lagrange law tends to the osculating law as dt -> 0 (design criterion)",
-                "Eqs 37-48 limit", "paper-1 J_M: " + ", ".join(
-                    f"dt={r['value']:g}: {r['J_M']:.5g}" for r in lag)
-                + f"; osculating {osc[0]['J_M']:.5g}",
-                "holds" if abs(lag[0]["J_M"] - osc[0]["J_M"]) <
-                abs(lag[-1]["J_M"] - osc[0]["J_M"]) else "fails")
+            "(natural spline)", "fails" if a["ratio_total"] < 1 - 1e-6 else "holds",
+            "a natural spline is less curved; Eq 49 on [0, T] with four point constraints is "
+            "degenerate (infimum 0)")
+    if convergence is not None:
+        orders = convergence["orders"]
+        small = min(convergence["dt_values"])
+        at_small = {r["case"]: r for r in convergence["rows"] if r["dt"] == small}
+        fitted = [v for o in orders.values() for k, v in o.items() if k != "J_M" and v]
+        add("Lagrange law tends to the osculating law as dt -> 0 (design criterion)",
+            "Eqs 37-48 limit",
+            f"dt = {max(convergence['dt_values']):g} ... {small:g} s, largest difference over "
+            "the slew from osculating: " + "; ".join(
+                f"{n}: attitude {at_small[n]['attitude_deg']:.2g} deg, J_M "
+                f"{at_small[n]['J_M']:.2g} at dt = {small:g} s, orders (attitude, rate, torque, "
+                f"J_M) " + ", ".join(f"{o[k]:.2f}" if o[k] is not None else "-" for k in o)
+                for n, o in orders.items() if n in at_small),
+            "holds" if fitted and min(fitted) > 0.8 else "fails",
+            "first order in dt (the J_M difference of case 3 is not a clean power law: it "
+            "changes sign of its leading term); the basis tends to the osculating basis "
+            "(tests/test_polynomials.py::test_small_sample_period_limit_is_the_osculating_basis)")
     return claims
 
 
-ERRATA = [
-    ("Eq 4", "coefficient of (u x phi_dot) wrong by a factor 1/phi; correct: "
-             "-phi_dot [sin(phi)/phi - 2(1 - cos phi)/phi^2] (u x phi_dot)"),
-    ("Eq 20", "p0''(t) = 2(3t - 2T)/(T dt (T + dt)), not 2(3t - T)/(...)"),
-    ("Eq 44", "r~T'(t) = -lambda(1 + 2tau - 2tau lambda - 3tau^2 lambda)/((1+lambda)(1+2lambda)), "
-              "not 1 + 2lambda - ..."),
-    ("Eq 7", "small-angle series dubious beyond first order; not used (series of c1, c2 instead)"),
-    ("Case 3", "inertia diag(4500, 2500, 1500) violates the triangle inequality "
-               "(4500 > 2500 + 1500): no rigid body has it; run as published "
-               "(allow_unphysical_inertia)"),
-    ("Eq 49-51", "with four point constraints on [0, T] the least-curvature problem is "
-                 "degenerate (infimum 0); on [-dt, T + dt] its minimiser is the natural spline, "
-                 "not the single cubic (J_min/J_cubic ~ 0.99)"),
-    ("Eq 63", "linearised: the exact rate-error dynamics under Eq 59 are I e' + e x I w + "
-              "w x I e + e x I e + e x h = 0 (the quadratic term e x I e is omitted)"),
-    ("Eq 62", "T placed inside diag[...] unlike Eqs 60-61 (harmless: the same scaling)"),
-    ("Fig 3 text", "'less sensitive as the maneuver progresses' does not hold for S_r(k|N), "
-                   "minimum 10/21 at lambda = 2/5, back to 1 at lambda = 1"),
-]
+def _paper_studies(outcomes, convergence, say):
+    """The studies of :mod:`benchmark.paper_studies` on the cases that ran (None when absent)."""
+    from solvers.batch import simulate_batch
 
-INTERPRETATIONS = [
-    "q(-dt), the measurement before the start, is the torque-free backward coast from (q0, w0); "
-    "the lagrange law never sees w0.",
-    "The target rate wT is the torque-free rate at T that reaches qT_next after dt; the "
-    "osculating law and the optimum use (qT, wT), lagrange uses (qT, qT_next).",
-    "Varying dt keeps (qT, wT) and recomputes qT_next (Case.with_sample_period).",
-    "After T every law coasts torque-free; the error at T + dt is against qT_next (the target's "
-    "own coast), which is what Figs 5 and 8 plot after T.",
-    "Rotation-vector branch chosen nearest the previous update's value (continuity through 180 deg).",
-    "Osculating law (Eq 1) singular at T: feedback to T - eps, then open loop on the last cubic.",
-    "J_M over [0, T] only, no 1/2 factor, N m and s.",
-    "Sensitivities (Eqs 60-62): T is the remaining span T_k = T - k dt, lambda = dt / T_k, "
-    "tau in [0, 1] over the first sample period; 'constant acceleration trajectory through a "
-    "control point' = the trajectory of constant acceleration over T_k meeting that one control "
-    "point (displacement Phi from rest: a = 2 Phi / T_k^2; slope change delta: a = delta / T_k), "
-    "whose scaled sensitivity is exactly 1, so 'four times' means S <= 4.",
-    "Figs 9-12 use the asymmetric agile case 3 (the paper does not say which case; 'about 120 s' "
-    "suggests an agile case).",
-]
+    from .paper_studies import (dt_convergence, rate_error_study, rate_error_verdict,
+                                terminal_findings, torque_breakdown)
+
+    out = {"rate": None, "rate_case2": None, "rate_verdict": None, "convergence": None}
+    findings, breakdown = {}, {}
+    for n, o in outcomes.items():
+        sim = o["laws"].get("lagrange")
+        if sim is not None and sim.status == "ok":
+            findings[n] = terminal_findings(o["case"], sim)
+            breakdown[n] = torque_breakdown(o["case"], sim.history)
+    if "paper-1" in outcomes and "paper-3" in outcomes:
+        slow = outcomes["paper-1"]["case"].with_changes(
+            name="paper-1-asymmetric", inertia=outcomes["paper-3"]["case"].inertia)
+        sim = simulate_batch([slow], "lagrange", histories=True)[0]
+        if sim.status == "ok":
+            breakdown["paper-1 with case-3 inertia"] = torque_breakdown(slow, sim.history)
+    out["findings"], out["torque_breakdown"] = findings, breakdown
+    if "paper-3" in outcomes:
+        say("Figs 9-10: readings of the paper's examples ...")
+        out["rate"] = rate_error_study(outcomes["paper-3"]["case"])
+        out["rate_verdict"] = rate_error_verdict(out["rate"])
+    if "paper-2" in outcomes:
+        out["rate_case2"] = rate_error_study(outcomes["paper-2"]["case"], draws=0)
+    if convergence:
+        say("dt convergence study (lagrange -> osculating) ...")
+        out["convergence"] = dt_convergence([o["case"] for o in outcomes.values()])
+    return out
+
+
+def _convergence_markdown(conv):
+    from .paper_studies import QUANTITIES
+
+    lines = ["Largest difference over [0, T] between the Lagrange and the osculating law "
+             "(osculating reference at the smallest dt; batched simulator).", "",
+             "| case | dt [s] | " + " | ".join(QUANTITIES.values()) + " | J_M lagrange |",
+             "|---|---:|" + "---:|" * (len(QUANTITIES) + 1)]
+    for r in conv["rows"]:
+        if "J_M" not in r:
+            lines.append(f"| {r['case']} | {r['dt']:g} | " + " | ".join("-" for _ in QUANTITIES)
+                         + f" | {r['lagrange_status']} |")
+            continue
+        lines.append(f"| {r['case']} | {r['dt']:g} | "
+                     + " | ".join(f"{r[k]:.3e}" for k in QUANTITIES)
+                     + f" | {r['J_M_lagrange']:.6g} |")
+    lines += ["", "Fitted order (least-squares slope of log difference against log dt):", "",
+              "| case | " + " | ".join(QUANTITIES.values()) + " |",
+              "|---|" + "---:|" * len(QUANTITIES)]
+    for n, o in conv["orders"].items():
+        lines.append(f"| {n} | " + " | ".join("-" if o[k] is None else f"{o[k]:.2f}"
+                                              for k in QUANTITIES) + " |")
+    return "\n".join(lines)
 
 
 def _fmt(v, f="{:.6g}"):
     return "-" if v is None else f.format(v)
 
 
-def report_markdown(summary, claims, audits, dt_study, opt_sens, figures) -> str:
+def _rate_study_markdown(study, verdict):
+    lines = [f"Case `{study['case']}`, Lagrange law; times on the paper's clock, on which the "
+             "slew starts at 10 s in every reading (in the coast readings the body first coasts "
+             "torque-free from 0 to 10 s and the slew lasts 170 s). Peaks: local maxima of the per-sample-period maximum of "
+             "|w^ - w| after the first 3 s; turns: local maxima of |d/dt (w/|w|)| (body frame).",
+             "", "| reading | J_M | start-up spike [deg/s] at [s] | later peaks [s] | largest "
+             "later peak [deg/s] at [s] | fastest rate-direction turns [s] | turn - peak [s] |",
+             "|---|---:|---:|---|---:|---|---:|"]
+    for r in study["rows"]:
+        if r["status"] != "ok":
+            lines.append(f"| {r['reading']} | {r['status']} | | | | | |")
+            continue
+        lines.append(
+            f"| {r['reading']} | {r['J_M']:.6g} | {r['initial_peak']:.4f} at "
+            f"{r['initial_peak_paper_time']:.1f} | {', '.join(f'{p:g}' for p in r['peaks_paper_time'])}"
+            f" | {r['late_peak']:.3e} at {r['late_peak_paper_time']:.1f} | "
+            f"{', '.join(f'{p:g}' for p in r['turns_paper_time'])} | {r['turn_lag']:+.1f} |")
+    if verdict is not None:
+        lines += ["", f"**Verdict: {verdict['verdict']}.** {verdict['why']}."]
+    return "\n".join(lines)
 
+
+def _findings_markdown(findings, breakdown):
+    lines = ["Lagrange law. `miss at T + dt`: eigen-angle between the body's attitude at T + dt "
+             "(torque-free coast from its state at T) and qT_next; `vs fixed qT`: the same "
+             "attitude against qT (the target not coasting); `target coast`: the angle the "
+             "target itself turns in dt. `max rate error`: largest |w^ - w| over [0, T], "
+             "with its slew time.", "",
+             "| case | miss at T + dt [deg] | vs fixed qT [deg] | target coast [deg] | max rate "
+             "error [deg/s] at [s] | rate error at T [deg/s] |", "|---|---:|---:|---:|---:|---:|"]
+    for n, f in findings.items():
+        if f:
+            lines.append(f"| {n} | {f['miss_T_next_deg']:.4g} | "
+                         f"{f['miss_fixed_qT_at_T_next_deg']:.4g} | {f['target_coast_deg']:.4g} | "
+                         f"{f['max_rate_error_deg_s']:.3e} at {f['max_rate_error_time']:.1f} | "
+                         f"{f['rate_err_T_deg_s']:.3e} |")
+    lines += ["", "Torque of Eq 59 split into the acceleration term I w^' and the gyroscopic "
+              "term w x (I w + h), Lagrange law (L2 = square root of the time integral of the "
+              "squared norm over [0, T]). `paper-1 with case-3 inertia` is the slow slew of "
+              "case 1 on the asymmetric body of case 3.", "",
+              "| case | L2 I w^' [N m s^1/2] | L2 gyroscopic | ratio | peak I w^' [N m] | "
+              "peak gyroscopic [N m] |", "|---|---:|---:|---:|---:|---:|"]
+    for n, b in breakdown.items():
+        lines.append(f"| {n} | {b['accel_L2']:.4g} | {b['gyro_L2']:.3g} | "
+                     f"{b['gyro_over_accel']:.3g} | {b['accel_max']:.4g} | {b['gyro_max']:.3g} |")
+    return "\n".join(lines)
+
+
+def report_markdown(summary, claims, audits, dt_study, opt_sens, figures, studies=None) -> str:
+    from .figures import caption
+    from .paper_notes import render
+
+    studies = studies or {}
     lines = ["# Reproduction of Tanygin, 'Closed-loop near-optimal slew control using "
              "interpolation polynomials without angular velocity'", "",
              f"slewbench {summary['version']}, git {summary['git_commit']}. Generated by "
              "`slewbench reproduce`; do not edit by hand.", "",
              "Cases: " + ", ".join(f"`{c['name']}` (sha256 {c['case_sha256'][:12]}, slew "
                                    f"{c['slew_angle_deg']:.2f} deg)" for c in summary["cases"]),
-             "", "## Claims of the paper and what we measure", "",
-             "| claim | where | measured | verdict |", "|---|---|---|---|"]
+             "", "**Clock.** Times are slew times (0 at the slew's first measurement, T = 180 s "
+             "at its end) unless marked *paper clock*: the paper's plots start the slew at "
+             "10 s (\"maneuver start time 10 s\"), so paper clock = slew time + 10 s. "
+             "**Verdicts** use one vocabulary: " + ", ".join(f"*{v}*" for v in VERDICTS)
+             + "; the last column says why when the verdict is not plain.", "",
+             "## Claims of the paper and what we measure", "",
+             "| claim | where | measured | verdict | why |", "|---|---|---|---|---|"]
     esc = lambda text: str(text).replace("|", "\\|")  # noqa: E731  (Markdown cell)
     for c in claims:
-        note = f" ({c['note']})" if c["note"] else ""
-        lines.append(f"| {esc(c['claim'])} | {esc(c['source'])} | {esc(c['measured'])}"
-                     f"{esc(note)} | **{esc(c['verdict'])}** |")
+        lines.append(f"| {esc(c['claim'])} | {esc(c['source'])} | {esc(c['measured'])} | "
+                     f"**{esc(c['verdict'])}** | {esc(c['note'])} |")
     lines += ["", "## Results table (J_M in N^2 m^2 s)", "",
               "`gap = (J_M - J*)/J*`; `gap_matched` is against the optimum to the terminal state "
               "the law actually reached. A negative `gap` means the law missed the target rate.",
               "", format_markdown(summary)]
+    if studies.get("rate") is not None:
+        lines += ["## Figs 9-10: the rate-error spikes under every reading of the examples", "",
+                  _rate_study_markdown(studies["rate"], studies.get("rate_verdict")), ""]
+    if studies.get("findings"):
+        lines += ["## Findings the paper does not state", "",
+                  _findings_markdown(studies["findings"], studies.get("torque_breakdown", {})),
+                  "", "Eq 7 (small-angle series of w') is wrong in one term; see the errata "
+                  "below and `tests/test_small_angle_series.py`.", ""]
+    if studies.get("convergence") is not None:
+        lines += ["## Lagrange to osculating as dt -> 0", "",
+                  "Each case re-sampled at dt = " + ", ".join(
+                      f"{d:g}" for d in studies["convergence"]["dt_values"])
+                  + " s keeping (qT, wT) (qT_next recomputed); `dt_convergence.csv` has the "
+                  "rows. The basis Eqs 37-48 tends to the 2-point osculating basis as dt -> 0 "
+                  "(`tests/test_polynomials.py::test_small_sample_period_limit_is_the_"
+                  "osculating_basis`).", "", _convergence_markdown(studies["convergence"]), ""]
     lines += ["## Analytic sensitivities (Eqs 60-62)", "",
               "See `sensitivity_lambda.md`; values 1 = constant-acceleration trajectory.", ""]
     if dt_study is not None:
@@ -311,14 +445,17 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures) -> str
     if opt_sens is not None:
         lines += ["## Sensitivity of the optimum (envelope theorem, CasADi multipliers)", "",
                   opt_sens, ""]
-    lines += ["## Errata of the paper", ""]
-    lines += [f"- **{k}**: {v}" for k, v in ERRATA]
-    lines += ["", "## Interpretation choices (NOTES section 4)", ""]
-    lines += [f"- {x}" for x in INTERPRETATIONS]
-    lines += ["", "## Figures", "",
+    lines += ["## Errata of the paper", "", "Source: `docs/errata.md` (generated from "
+              "`benchmark/paper_notes.py`).", "", render("errata"), "",
+              "## Equations verified as printed", "", render("verified"), "",
+              "## Interpretation choices", "", "Reasons: `docs/interpretation.md`.", "",
+              render("interpretations"), "",
+              "## Figures", "",
               "PNG at the resolution given by --dpi; a PDF of each is written beside it (the "
               "committed results/paper keeps the PNGs only).", ""]
-    lines += [f"![{Path(p).stem}]({p})" + "\n" for p in figures if str(p).endswith(".png")]
+    for p in figures:
+        if str(p).endswith(".png"):
+            lines += [f"![{Path(p).stem}]({p})", "", caption(Path(p).stem, claims), ""]
     return "\n".join(lines) + "\n"
 
 
@@ -374,6 +511,26 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
         write_study(study, out_dir)
         summary["sensitivity_dt"] = study["rows"]
 
+    studies = _paper_studies(outcomes, dt_study, say)
+    summary.update({k: studies[k] for k in ("findings", "torque_breakdown")})
+    if studies["rate"] is not None:
+        summary["rate_error_study"] = {"case": studies["rate"]["case"],
+                                       "rows": studies["rate"]["rows"],
+                                       "verdict": studies["rate_verdict"]}
+    conv = studies["convergence"]
+    if conv is not None:
+        from .paper_studies import QUANTITIES
+
+        summary["dt_convergence"] = {"rows": conv["rows"], "orders": conv["orders"]}
+        keys = ["case", "dt", "lagrange_status", "osculating_status", *QUANTITIES,
+                "J_M_lagrange", "J_M_osculating"]
+        write_csv(out_dir / "dt_convergence.csv", keys, [[r.get(k) for k in keys]
+                                                         for r in conv["rows"]],
+                  [f"slewbench {prov['version']} git {prov['git_commit']}",
+                   "largest difference over [0, T] from the osculating law; attitude deg, rate "
+                   "deg/s, torque N m, J_M N^2 m^2 s"])
+        atomic_write_text(out_dir / "dt_convergence.md", _convergence_markdown(conv) + "\n")
+
     opt_md = None
     if optimum_sensitivity and options.optimum is not None and "paper-1" in outcomes:
         try:
@@ -397,8 +554,10 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
 
         say("figures ...")
         fig_paths = [str(p.relative_to(out_dir)) for p in
-                     make_figures(outcomes, out_dir / "figures", dpi=dpi, pdf=pdf)]
-    claims = measure_claims(outcomes, audits, study)
+                     make_figures(outcomes, out_dir / "figures", dpi=dpi, pdf=pdf,
+                                  studies=studies)]
+    claims = measure_claims(outcomes, audits, conv, studies["rate_verdict"],
+                            studies["findings"], studies["torque_breakdown"])
     summary["claims"] = claims
     summary["seconds"] = time.perf_counter() - started
 
@@ -410,7 +569,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
               [f"slewbench {prov['version']} git {prov['git_commit']}",
                "J_M N^2 m^2 s; Jr rad/s; peak torque N m; errors deg and deg/s"])
     atomic_write_text(out_dir / "REPORT.md",
-                      report_markdown(summary, claims, audits, study, opt_md, fig_paths))
+                      report_markdown(summary, claims, audits, study, opt_md, fig_paths, studies))
     write_json(out_dir / "summary.json", json_safe(summary))
     return summary
 
