@@ -6,7 +6,9 @@ copied by hand. In the Markdown files the rendered text sits between the markers
 ``<!-- BEGIN generated:NAME -->`` and ``<!-- END generated:NAME -->``;
 ``python -m benchmark.paper_notes`` rewrites those blocks and
 ``python -m benchmark.paper_notes --check`` (and ``tests/test_docs.py``) fails when a block differs
-from what these lists render.
+from what these lists render. README's results table is rendered the same way from the
+committed ``results/paper/summary.json``: after ``slewbench reproduce --out results/paper`` run
+``python -m benchmark.paper_notes`` to refresh it.
 
 Equation numbers are the paper's (Tanygin, "Closed-loop near-optimal slew control using
 interpolation polynomials without angular velocity"). Conventions: ``docs/conventions.md``.
@@ -39,6 +41,15 @@ ERRATA = [
     ("Eq 44", "r~T'(t) = -lambda(1 + 2tau - 2tau lambda - 3tau^2 lambda)/((1 + lambda)(1 + "
               "2lambda)), not -lambda(1 + 2lambda - ...).",
      "tests/test_polynomials.py::test_eq44_as_printed_is_wrong"),
+    ("Eqs 57-58", "the time derivatives are printed on the constant coefficients (delta "
+                  "phi_{k|k}, delta phi_{k|N} with dots) instead of on the basis functions; "
+                  "correct: phi^' = delta phi_{k|k} r~'_{k|k} + phi_{k|N} p~'_{k|N} + delta "
+                  "phi_{k|N} r~'_{k|N}, and the same with second derivatives (as Eqs 35-36 "
+                  "have it).",
+     "tests/test_eq56_59.py::test_eq57_58_are_time_derivatives_of_eq56"),
+    ("Eq 59", "the first term is printed I w^ (the desired rate); Euler's equation (Eq 53) "
+              "needs I w^' (the desired acceleration).",
+     "tests/test_eq56_59.py::test_eq59_uses_the_desired_acceleration"),
     ("Eqs 49-51", "with only the four point constraints the least-curvature problem over [0, T] "
                   "is degenerate (infimum 0); over [-dt, T + dt] its minimiser is the natural "
                   "cubic spline, not the single 4-point cubic (J_min/J_cubic = 0.990-0.994 on "
@@ -164,12 +175,28 @@ def _render_verified():
     return "\n".join(lines)
 
 
+def _render_results():
+    """README's results table from the committed reproduction (results/paper/summary.json)."""
+    import json
+
+    from .tables import summary_rows
+
+    summary = json.loads((ROOT / "results" / "paper" / "summary.json").read_text())
+    pct = lambda v: "" if v is None else ("0" if v == 0 else f"{v:+.2%}")  # noqa: E731
+    lines = ["| case | law | J_M [N^2 m^2 s] | gap | gap_matched |", "|---|---|---:|---:|---:|"]
+    for r in summary_rows(summary):
+        lines.append(f"| {r['case']} | {r['law']} | {r['J_M']:.6g} | {pct(r.get('gap'))} | "
+                     f"{pct(r.get('gap_matched'))} |")
+    return "\n".join(lines)
+
+
 _RENDER = {"errata": _render_errata, "interpretations": _render_interpretations,
-           "verified": _render_verified}
+           "verified": _render_verified, "results": _render_results}
 
 
 def render(name: str) -> str:
-    """Markdown of one list: ``"errata"``, ``"interpretations"`` or ``"verified"``."""
+    """Markdown of one list: ``"errata"``, ``"interpretations"``, ``"verified"`` or
+    ``"results"`` (README's table, read from the committed ``results/paper/summary.json``)."""
     return _RENDER[name]()
 
 

@@ -54,7 +54,7 @@ def test_docs_cite_nothing_outside_the_repository():
              *(ROOT / "slewbench").glob("*.py"), ROOT / "benchmark" / "reproduce.py",
              ROOT / "benchmark" / "figures.py", ROOT / "benchmark" / "paper_notes.py"]
     for path in files:
-        assert "NOTES" not in path.read_text(), path
+        assert "NO" "TES" not in path.read_text(), path  # split: grep for citations stays clean
     for path in (ROOT / "docs").glob("*.md"):
         for target in re.findall(r"\]\(([^)#]+)\)", path.read_text()):
             if not target.startswith("http"):
