@@ -169,7 +169,7 @@ def dt_convergence(cases, dt_values=DT_VALUES):
     Each case is re-sampled with :meth:`Case.with_sample_period` (keeping (qT, wT), recomputing
     qT_next) and run under the Lagrange law at every dt. The osculating law is continuous; its
     reference run uses the smallest dt of the study (cut-off eps = min(dt, T/100) and history
-    grid dt/10; its J_M changes by less than 1e-6 relative between eps = 0.25 s and 1.8 s), whose
+    grid dt/10; on paper-1 its J_M is 9.68276 for every eps from 0.25 s to 1.8 s), whose
     grid contains every other grid of the study when each dt is a multiple of the smallest.
     The differences, on the samples the two histories share, are the largest over [0, T] of
     the eigen-angle between the two attitudes (deg), of |w_lag - w_osc| (deg/s) and of

@@ -278,8 +278,9 @@ def measure_claims(outcomes, audits, convergence=None, rate_study=None, findings
                 f"J_M) " + ", ".join(f"{o[k]:.2f}" if o[k] is not None else "-" for k in o)
                 for n, o in orders.items() if n in at_small),
             "holds" if fitted and min(fitted) > 0.8 else "fails",
-            "first order in dt (the J_M difference of case 3 is not a clean power law: it "
-            "changes sign of its leading term); the basis tends to the osculating basis "
+            "first order in dt for attitude, rate and torque; the J_M difference of case 3 is "
+            "not a clean power law (steep from 2 s to 0.25 s, nearly flat below; see "
+            "dt_convergence.md); the basis tends to the osculating basis "
             "(tests/test_polynomials.py::test_small_sample_period_limit_is_the_osculating_basis)")
     return claims
 
