@@ -303,7 +303,7 @@ def rate_error_verdict(study, tolerance=15.0):
     measured = ("Times on the paper's clock (slew start at 10 s). " + "; ".join(
         describe(k) for k in parts) + f". Rounding the printed quaternions (+-{ROUNDING:g}): "
         f"largest peak moves by {shift:.1f} s and {change:.1%}; inertia scaled by 1/1000: "
-        f"{scale_change:.1e} relative change.")
+        + ("not run" if scale_change is None else f"{scale_change:.1e} relative change") + ".")
     lags = [abs(rows[k]["turn_lag"]) for k in parts if rows[k]["turn_lag"] is not None] or [0]
     b = parts[READING_BASE]
     matching = [k for k, p in parts.items() if p["spike"] and p["near"] and p["two"]]
