@@ -306,6 +306,7 @@ def fig10(outcomes):
     marked."""
     names = [n for n in (_AGILE, "paper-2") if n in outcomes]
     fig, axes = _figure(len(names), 1, size=(7.4, 3.4 * len(names)))
+    first = None  # (t, error) of the first panel, to say how far the second differs from it
     for ax, cname in zip(axes[:, 0], names):
         outcome = outcomes[cname]
         sim = outcome["laws"].get("lagrange")
@@ -333,7 +334,16 @@ def fig10(outcomes):
         hs, ls_ = ax.get_legend_handles_labels()
         h2, l2 = turn.get_legend_handles_labels()
         ax.legend(hs + h2, ls_ + l2, fontsize=7, ncol=2, loc="lower left")
-        ax.set_title(f"{cname}", fontsize=9)
+        title = cname
+        if first is None:
+            first = (t, err)
+        else:
+            # The two agile cases share their boundary data and differ only in the body; the
+            # curves look alike, so the panel says by how much they differ.
+            other = np.column_stack([np.interp(t, first[0], first[1][:, i]) for i in range(3)])
+            title += (f" (differs from {names[0]} by at most "
+                      f"{np.nanmax(np.abs(err - other)):.2g} deg/s)")
+        ax.set_title(title, fontsize=9)
         _paper_clock_axis(ax)
     axes[-1, 0].set_xlabel("slew time [s]")
     fig.suptitle("Fig 10: desired - actual rate, small scale, with the rate-direction turn rate",
