@@ -10,6 +10,12 @@ and computes, per law,
   less than J* (negative ``gap``); ``gap_matched`` compares like with like and is >= 0 up to the
   solver's tolerance.
 
+Both come with the absolute excess (``excess = J_M - J*``, ``excess_matched``, N^2 m^2 s). An
+optimum at or below the floor ``J_floor = COST_FLOOR_REL (trace(I)/3)^2 / T^3``
+(:func:`solvers.gap.cost_floor`, e.g. J* = 0 of a zero-angle slew) has no relative gap: the gap is
+null and the excess is the figure (:func:`solvers.gap.relative_gap`, the one definition used by
+run, tables and sweep aggregates).
+
 :func:`write_run` writes ``summary.json`` and one CSV of time histories per case and law (and
 for the optimum), atomically, with the code version, case hash and options in each.
 """
@@ -23,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from solvers.attitude import eigen_angle
+from solvers.gap import cost_floor, relative_gap
 from solvers.laws import LAW_NAMES, get_law
 from solvers.simulate import SimulationOptions, simulate
 
@@ -52,10 +59,9 @@ class RunOptions:
         }
 
 
-def _gap(value, reference):
-    if value is None or reference is None or not reference > 0:
-        return None
-    return (value - reference) / reference
+def _gap(value, reference, floor):
+    """``(gap, excess)`` of a law's cost against an optimum (:func:`solvers.gap.relative_gap`)."""
+    return relative_gap(value, reference, floor)
 
 
 def _trajectory_measures(case, optimum) -> dict:
@@ -83,9 +89,13 @@ def _curvature_audit(case) -> dict:
         audit = curvature_audit(case)
     except Exception as exc:  # a QP failure is a result, not a crash
         return {"status": "failed", "message": str(exc)}
-    return {"status": audit["status"], "ratio": audit["ratio_total"],
-            "ratio_per_axis": list(audit["ratio"]), "J_min": audit["J_min_total"],
-            "J_cubic": audit["J_cubic_total"], "J_natural_spline": audit["J_spline_total"]}
+    out = {"status": audit["status"], "ratio": audit["ratio_total"],
+           "ratio_per_axis": list(audit["ratio"]), "J_min": audit["J_min_total"],
+           "J_cubic": audit["J_cubic_total"], "J_natural_spline": audit["J_spline_total"]}
+    if not audit["J_cubic_total"] > 0:
+        out["message"] = ("every component of the cubic is a straight line (zero curvature): "
+                          "the ratio is undefined, the cubic is trivially least-curved")
+    return out
 
 
 def run_case(case, options: RunOptions, simulations=None) -> dict:
@@ -122,12 +132,15 @@ def run_case(case, options: RunOptions, simulations=None) -> dict:
 
         warm = {name: sim.history for name, sim in sims.items() if sim.status == "ok"}
         optimum = cached_optimum(case, options.optimum, options.cache_dir, warm_starts=warm)
-        entry["optimum"] = {**optimum.to_dict(), **_trajectory_measures(case, optimum)}
+        floor = cost_floor(case.inertia, case.duration)
+        entry["optimum"] = {**optimum.to_dict(), **_trajectory_measures(case, optimum),
+                            "J_floor": floor}
         certified = optimum.status == "certified"
         for name, sim in sims.items():
             law_entry = entry["laws"][name]
-            law_entry["gap"] = _gap(sim.J_M, optimum.J) if certified else None
-            law_entry["gap_matched"] = None
+            law_entry["gap"], law_entry["excess"] = (
+                _gap(sim.J_M, optimum.J, floor) if certified else (None, None))
+            law_entry["gap_matched"] = law_entry["excess_matched"] = None
             if sim.status != "ok" or not options.matched_gap:
                 continue
             # the optimum to the terminal state this law reached, warm-started from its own path
@@ -139,7 +152,8 @@ def run_case(case, options: RunOptions, simulations=None) -> dict:
                 k: match.to_dict().get(k) for k in ("status", "message", "J", "rel_error")
             }
             if match.status == "certified":
-                law_entry["gap_matched"] = _gap(sim.J_M, match.J)
+                law_entry["gap_matched"], law_entry["excess_matched"] = _gap(sim.J_M, match.J,
+                                                                             floor)
     if options.curvature_audit:
         entry["curvature_audit"] = _curvature_audit(case)
     entry["seconds"] = time.perf_counter() - started

@@ -1,8 +1,20 @@
-"""Plain-text, Markdown, CSV and LaTeX tables of run summaries."""
+"""Plain-text, Markdown, CSV and LaTeX tables of run summaries.
+
+Gaps are relative, ``(J_M - J*)/J*`` (:func:`solvers.gap.relative_gap`, computed once by
+:func:`benchmark.run.run_case`). Where the optimum is at or below its floor (J* = 0 of a
+zero-angle slew) the gap is shown as ``-`` and the tables gain the columns of the absolute excess
+``J_M - J*`` (N^2 m^2 s), which are then the figures to read.
+"""
 
 from __future__ import annotations
 
 __all__ = ["summary_rows", "format_text", "format_markdown", "format_latex", "COLUMNS"]
+
+# columns added when some optimum is below its floor (relative gap undefined)
+EXCESS_COLUMNS = (
+    ("excess", "excess [N^2 m^2 s]", "{:+.3e}"),
+    ("excess_matched", "excess_matched [N^2 m^2 s]", "{:+.3e}"),
+)
 
 # (key, header, format)
 COLUMNS = (
@@ -29,14 +41,25 @@ def summary_rows(summary: dict) -> list[dict]:
         opt = case.get("optimum")
         if opt is not None:
             resim = opt.get("resim") or {}
+            certified = opt.get("status") == "certified"
+            above_floor = (opt.get("J") is not None
+                           and opt.get("J") > opt.get("J_floor", 0.0))
             rows.append({
                 "case": case["name"], "law": "optimum", "status": opt.get("status"),
-                "J_M": opt.get("J"), "gap": 0.0 if opt.get("status") == "certified" else None,
+                "J_M": opt.get("J"), "gap": 0.0 if certified and above_floor else None,
+                "excess": 0.0 if certified else None,
                 "gap_matched": None, "Jr": opt.get("Jr"), "peak_torque": opt.get("peak_torque"),
                 "err_T_deg": resim.get("err_T_deg"), "err_T_next_deg": None,
                 "rate_err_T_deg_s": resim.get("rate_err_T_deg_s"),
             })
     return rows
+
+
+def _columns(rows):
+    """The table's columns: the excess columns only where a relative gap is undefined."""
+    if any(r.get("gap") is None and r.get("excess") is not None for r in rows):
+        return COLUMNS[:6] + EXCESS_COLUMNS + COLUMNS[6:]
+    return COLUMNS
 
 
 def _cell(row, key, fmt):
@@ -51,8 +74,9 @@ def _cell(row, key, fmt):
 
 def format_text(summary: dict) -> str:
     rows = summary_rows(summary)
-    table = [[h for _, h, _ in COLUMNS]] + [[_cell(r, k, f) for k, _, f in COLUMNS] for r in rows]
-    widths = [max(len(line[i]) for line in table) for i in range(len(COLUMNS))]
+    columns = _columns(rows)
+    table = [[h for _, h, _ in columns]] + [[_cell(r, k, f) for k, _, f in columns] for r in rows]
+    widths = [max(len(line[i]) for line in table) for i in range(len(columns))]
     lines = ["  ".join(c.rjust(w) if i > 2 else c.ljust(w) for i, (c, w) in
                        enumerate(zip(line, widths))) for line in table]
     lines.insert(1, "-" * len(lines[0]))
@@ -61,19 +85,21 @@ def format_text(summary: dict) -> str:
 
 def format_markdown(summary: dict) -> str:
     rows = summary_rows(summary)
-    out = ["| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
-           "|" + "|".join("---" if i < 3 else "---:" for i in range(len(COLUMNS))) + "|"]
+    columns = _columns(rows)
+    out = ["| " + " | ".join(h for _, h, _ in columns) + " |",
+           "|" + "|".join("---" if i < 3 else "---:" for i in range(len(columns))) + "|"]
     for r in rows:
-        out.append("| " + " | ".join(_cell(r, k, f) for k, _, f in COLUMNS) + " |")
+        out.append("| " + " | ".join(_cell(r, k, f) for k, _, f in columns) + " |")
     return "\n".join(out) + "\n"
 
 
 def format_latex(summary: dict) -> str:
     rows = summary_rows(summary)
+    columns = _columns(rows)
     esc = lambda s: s.replace("%", r"\%").replace("_", r"\_").replace("^2", "$^2$")  # noqa: E731
-    out = [r"\begin{tabular}{lll" + "r" * (len(COLUMNS) - 3) + "}", r"\toprule",
-           " & ".join(esc(h) for _, h, _ in COLUMNS) + r" \\", r"\midrule"]
+    out = [r"\begin{tabular}{lll" + "r" * (len(columns) - 3) + "}", r"\toprule",
+           " & ".join(esc(h) for _, h, _ in columns) + r" \\", r"\midrule"]
     for r in rows:
-        out.append(" & ".join(esc(_cell(r, k, f)) for k, _, f in COLUMNS) + r" \\")
+        out.append(" & ".join(esc(_cell(r, k, f)) for k, _, f in columns) + r" \\")
     out += [r"\bottomrule", r"\end{tabular}"]
     return "\n".join(out) + "\n"

@@ -136,7 +136,8 @@ def curvature_audit(case, n_grid=20, solver=_DEFAULT_SOLVER):
         (computed here from its closed-form moments, for reporting; the tests use scipy).
         ``ratio`` (3,): ``J_min / J_cubic`` (nan for a component whose cubic is a line).
         ``J_min_total``, ``J_cubic_total``, ``J_spline_total``, ``ratio_total``: sums over the
-        three components and their ratio.
+        three components and their ratio (nan when every cubic is a line, e.g. a zero-angle
+        slew at rest, where both curvatures are 0 and the cubic is trivially least-curved).
         ``J_cubic_0T``, ``J_spline_0T`` (3,): the same integrals over [0, T] only;
         ``J_min_0T`` (3,): the QP infimum on [0, T] (degenerate, ~0; see above).
         ``grid`` (n,): the grid, ``phi_grid`` (n, 3): the QP minimiser, ``h``: the step,
@@ -177,7 +178,7 @@ def curvature_audit(case, n_grid=20, solver=_DEFAULT_SOLVER):
         J_min_total=float(J_min.sum()),
         J_cubic_total=float(J_cubic.sum()),
         J_spline_total=float(J_spline.sum()),
-        ratio_total=float(J_min.sum() / J_cubic.sum()),
+        ratio_total=float(J_min.sum() / J_cubic.sum()) if J_cubic.sum() > 0 else float("nan"),
         J_min_0T=J_min_0T,
         J_cubic_0T=J_cubic_0T,
         J_spline_0T=J_spline_0T,
@@ -207,7 +208,9 @@ def _min_curvature_qp(grid, node_index, values, weights, solver):
     h = grid[1] - grid[0]
     span = grid[-1] - grid[0]
     # scale of phi'': that of a cubic through the data (any O(1)-correct value will do)
-    u_ref = max(float(np.max(np.abs(values))), 1e-300) / span**2
+    # (all-zero data, a zero-angle slew at rest: any positive scale; 1e-300 would underflow)
+    peak = float(np.max(np.abs(values)))
+    u_ref = (peak if peak > 0 else 1.0) / span**2
     t_int = grid[1:-1]
     rows = []
     for K in node_index:

@@ -38,12 +38,23 @@ from scipy.integrate import solve_ivp
 from .attitude import eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
 from .case import Case
 from .dynamics import angular_acceleration, quat_derivative, torque_for
+from .gap import cost_floor, relative_change
 from .jsonsafe import json_safe
 from .transcription_hs import get_hs
-from .transcription_lgr import get_lgr, lagrange_basis_matrix, scaled_parameters
+from .transcription_lgr import get_lgr, get_lgr_derivatives, lagrange_basis_matrix, scaled_parameters
 
 __all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "search_and_certify",
-           "initial_guesses", "mesh_error_estimate"]
+           "initial_guesses", "mesh_error_estimate", "second_order_check", "ACCEPTED_EXITS"]
+
+#: IPOPT exits whose point is taken to the certification checks. ``Solved_To_Acceptable_Level``
+#: is IPOPT stopping on its looser ``acceptable_tol`` after several iterations without reaching
+#: ``tol``: the point is primal feasible and nearly stationary, and the certification (second
+#: order check, mesh refinement, re-integration, second transcription) decides whether its J is
+#: trusted. On the flat-body saddle of issue 11 it is exactly this exit that IPOPT reports.
+ACCEPTED_EXITS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+#: A start's point is feasible when its largest constraint violation (scaled NLP) is below this.
+_FEASIBILITY_TOL = 1e-8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +98,12 @@ class OptimumOptions:
     qp_guess : bool
         Add the linearised minimum-torque QP (:func:`solvers.convex.linearised_min_torque`,
         cvxpy) as one more start, named ``"qp"`` (only towards the case's own target).
+    second_order : bool
+        Second-order check of the best search optimum (:func:`second_order_check`, required for
+        ``"certified"``): the reduced Hessian of the Lagrangian must be positive definite; at a
+        saddle the search restarts along the directions of negative curvature.
+    saddle_escapes : int
+        At most this many rounds of restarts from saddles.
 
     Notes
     -----
@@ -112,6 +129,8 @@ class OptimumOptions:
     second_tol: float = 1e-7
     distinct_tol: float = 1e-6
     qp_guess: bool = False
+    second_order: bool = True
+    saddle_escapes: int = 3
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -232,12 +251,16 @@ def initial_guesses(case: Case, qT, wT, windings=(-2, -1, 0, 1, 2), n=1001):
     return out
 
 
+# Largest component (scaled variables) of a restart step from a saddle along a direction of
+# negative curvature: large enough to leave the saddle's basin, small against O(1) states.
+_SADDLE_STEP = 0.05
+
 # A change between meshes below this is taken as inside the asymptotic convergence regime, where
 # the Richardson estimate of the finer mesh's error is trusted (see mesh_error_estimate).
 _ASYMPTOTIC_CHANGE = 1e-6
 
 
-def mesh_error_estimate(J_coarse, J_fine, degree, ratio=2):
+def mesh_error_estimate(J_coarse, J_fine, degree, ratio=2, floor=0.0):
     """Estimated relative error of ``J_fine`` after refining the mesh by ``ratio``.
 
     Radau IIA collocation of degree ``d`` converges in the cost like ``h^(2d-1)`` on a smooth
@@ -245,8 +268,28 @@ def mesh_error_estimate(J_coarse, J_fine, degree, ratio=2):
     2^9 = 512). Once the change between meshes is small (< 1e-6 relative, the asymptotic
     regime), the Richardson estimate ``|J_fine - J_coarse|/(ratio^(2d-1) - 1)`` is the error of
     ``J_fine``; before that the raw change is used, which is conservative.
+
+    Parameters
+    ----------
+    J_coarse, J_fine : float
+        Costs on the coarse and the refined mesh (any consistent unit).
+    degree : int
+        Radau points per interval.
+    ratio : int, optional
+        Refinement ratio of the mesh step.
+    floor : float, optional
+        Lower bound of the denominator (:func:`solvers.gap.relative_change`): for an optimum of
+        zero cost (a zero-angle slew) the estimate is the absolute change over ``floor``. With
+        ``floor = 0`` and ``J_fine = J_coarse = 0`` the estimate is 0.
+
+    Returns
+    -------
+    float
+        The estimated relative error of ``J_fine``.
     """
-    change = abs(J_fine - J_coarse) / abs(J_fine)
+    if J_fine == J_coarse:
+        return 0.0
+    change = relative_change(J_coarse, J_fine, floor if floor > 0 else 1e-300)
     if change >= _ASYMPTOTIC_CHANGE:
         return change
     return change / (ratio ** (2 * degree - 1) - 1)
@@ -280,6 +323,69 @@ def _trajectory_to_lgr(tr, traj, case):
 # ---------------------------------------------------------------------------------------------
 # One IPOPT solve
 # ---------------------------------------------------------------------------------------------
+def _accepted(r) -> bool:
+    """Whether a solve's point goes on to certification (the same rule for every backend)."""
+    x = r.get("x")
+    return (r.get("status") in ACCEPTED_EXITS and x is not None
+            and bool(np.all(np.isfinite(x))) and np.isfinite(r.get("f", np.nan))
+            and r.get("g_viol", np.inf) < _FEASIBILITY_TOL)
+
+
+def _rejection(r) -> str:
+    """Why a solve's point was not taken (never a success-looking exit on its own)."""
+    status = r.get("status", "unknown")
+    if status in ACCEPTED_EXITS:
+        viol = r.get("g_viol")
+        if r.get("x") is None or not np.all(np.isfinite(r.get("x"))):
+            return f"IPOPT exit {status} but the point is not finite"
+        return (f"IPOPT exit {status} but the constraint violation {viol:.2e} exceeds "
+                f"{_FEASIBILITY_TOL:g}")
+    return f"IPOPT exit {status}"
+
+
+def second_order_check(N, degree, x, p):
+    """First- and second-order optimality figures of a point of the scaled LGR NLP.
+
+    The multipliers are the least-squares solution of ``grad f + A^T lam = 0`` (independent of
+    the solver that produced ``x``), ``A`` the Jacobian of the equality constraints (the sign
+    selecting inequality ``scalar part >= 0`` is never active at a solution that reaches the
+    target). The reduced Hessian ``Z^T H Z`` (``Z`` an orthonormal basis of the null space of
+    ``A``, ``H`` the Hessian of ``f + lam.g``) is positive definite at a strict local minimum;
+    a negative eigenvalue means a saddle: a feasible direction along which J decreases to
+    second order.
+
+    Parameters
+    ----------
+    N, degree : int
+        Mesh of the LGR NLP (:func:`solvers.transcription_lgr.get_lgr_derivatives`).
+    x : ndarray
+        Decision vector (scaled variables).
+    p : ndarray
+        NLP parameters (:func:`solvers.transcription_lgr.scaled_parameters`).
+
+    Returns
+    -------
+    dict
+        ``stationarity`` (max-norm of ``grad f + A^T lam``, scaled units), ``min_eig`` and
+        ``max_eig`` of the reduced Hessian, ``negative`` (number of eigenvalues below
+        ``-1e-8 max_eig``) and ``directions`` ((n, k) feasible directions of negative curvature,
+        most negative first, for restarts; not JSON).
+    """
+    fun = get_lgr_derivatives(N, degree)
+    m = fun.size1_out(1)
+    grad, A, _ = (np.array(v) for v in fun(x, p, np.zeros(m)))
+    grad, A = grad.ravel(), A[:-1]  # drop the inactive sign-selecting inequality
+    lam = np.linalg.lstsq(A.T, -grad, rcond=None)[0]
+    residual = grad + A.T @ lam
+    H = np.array(fun(x, p, np.concatenate([lam, [0.0]]))[2])
+    Q, _ = np.linalg.qr(A.T, mode="complete")
+    Z = Q[:, A.shape[0]:]
+    eig, vec = np.linalg.eigh(Z.T @ H @ Z)
+    scale = max(abs(eig[-1]), 1e-300)
+    negative = int(np.sum(eig < -1e-8 * scale))
+    return {"stationarity": float(np.max(np.abs(residual))), "min_eig": float(eig[0]),
+            "max_eig": float(eig[-1]), "negative": negative,
+            "directions": Z @ vec[:, :negative]}
 def _solve_nlp(solver, x0, p, lbg, ubg):
     """Run an nlpsol; returns dict(x, f, status, success, iterations, seconds, g_viol)."""
     t0 = time.perf_counter()
@@ -291,9 +397,8 @@ def _solve_nlp(solver, x0, p, lbg, ubg):
         viol = float(np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0))) if g.size else 0.0
         status = str(stats.get("return_status", "unknown"))
         out = dict(x=x, f=float(sol["f"]), status=status,
-                   success=bool(stats.get("success", False)) and status == "Solve_Succeeded"
-                   and np.all(np.isfinite(x)) and viol < 1e-8,
                    iterations=int(stats.get("iter_count", -1)), g_viol=viol)
+        out["success"] = _accepted(out)
     except Exception as exc:  # IPOPT / CasADi evaluation errors are results
         out = dict(x=None, f=float("nan"), status=f"exception: {exc}", success=False,
                    iterations=-1, g_viol=float("nan"))
@@ -347,7 +452,7 @@ def certify_resimulation(case, tr, x, qT, wT, J, options, problems):
     except Exception as exc:  # a failed check is a result
         problems.append(f"re-integration failed: {exc}")
         return {}
-    resim["rel_diff_J"] = abs(resim["J"] - J) / abs(J)
+    resim["rel_diff_J"] = relative_change(resim["J"], J, cost_floor(case.inertia, case.duration))
     if resim["rel_diff_J"] > options.resim_tol:
         problems.append(f"re-integrated J differs by {resim['rel_diff_J']:.2e}")
     if resim["err_T_deg"] > options.terminal_tol_deg:
@@ -371,7 +476,8 @@ def _hermite_simpson(case, tr, x, p, options, backend):
         r = backend.solve_hs(Nh, ph, x0)
         info.append({"N": Nh, "status": r["status"], "iterations": r["iterations"],
                      "seconds": r["seconds"]})
-        if not r["success"]:
+        if not _accepted(r):
+            info[-1]["rejected"] = _rejection(r)
             return None, info
         Js.append(r["f"] * ic**2 / T**3)
         info[-1]["J"] = Js[-1]
@@ -422,7 +528,8 @@ def distinct_local_optima(solutions, distinct_tol):
 
 def failed_search(records, iterations, seconds, options) -> "OptimumResult":
     """The result when no start converged (a result, not an exception; J is nan)."""
-    msg = "no start converged: " + "; ".join(f"{r['guess']}: {r['status']}" for r in records)
+    msg = "no start reached a feasible stationary point: " + "; ".join(
+        f"{r['guess']}: {r.get('rejected', r['status'])}" for r in records)
     return OptimumResult("failed", msg, float("nan"), None, 0, iterations, seconds, [], {}, None,
                          options.as_dict(), {}, records, {})
 
@@ -464,6 +571,7 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
     T = case.duration
     ic = float(np.trace(case.inertia) / 3.0)
     Jfac = ic**2 / T**3
+    J_floor = cost_floor(case.inertia, T)
     tr = backend.layout(options.mesh_intervals)
 
     def params(sign):
@@ -491,19 +599,46 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
         starts[f"warm:{wname}"] = (1 if np.dot(q_end, qT) >= 0 else -1, traj)
 
     records, solutions = [], []
+
+    def search_solve(name, sign, x0):
+        r = backend.solve_lgr(tr, params(sign), x0, "search")
+        converged = _accepted(r)
+        rec = dict(guess=name, sign=int(sign), J=r["f"] * Jfac, status=r["status"],
+                   iterations=r["iterations"], converged=converged, seconds=r["seconds"],
+                   constraint_violation=r.get("g_viol"))
+        if not converged:
+            rec["rejected"] = _rejection(r)
+        records.append(rec)
+        if converged:
+            solutions.append((rec, r["x"]))
+
     for name, (sign, traj) in starts.items():
         try:
             x0, _ = _trajectory_to_lgr(tr, traj, case)
         except Exception as exc:
-            records.append(dict(guess=name, sign=sign, J=float("nan"), status=f"bad guess: {exc}",
-                                iterations=0, converged=False))
+            records.append(dict(guess=name, sign=sign, J=float("nan"), status="not solved",
+                                iterations=0, converged=False, rejected=f"bad guess: {exc}"))
             continue
-        r = backend.solve_lgr(tr, params(sign), x0, "search")
-        rec = dict(guess=name, sign=int(sign), J=r["f"] * Jfac, status=r["status"],
-                   iterations=r["iterations"], converged=r["success"], seconds=r["seconds"])
-        records.append(rec)
-        if r["success"]:
-            solutions.append((rec, r["x"]))
+        search_solve(name, sign, x0)
+
+    # second-order check of the best optimum; from a saddle, restart along the directions of
+    # negative curvature (the symmetric starts of a slew about a principal axis all stay in
+    # the invariant eigen-axis subspace, where a saddle looks like a minimum)
+    second = None
+    rounds = 0
+    while solutions and options.second_order:
+        best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
+        second = second_order_check(tr.N, options.degree, best_x, params(best_rec["sign"]))
+        best_rec["second_order"] = {k: v for k, v in second.items() if k != "directions"}
+        if second["negative"] == 0 or rounds >= options.saddle_escapes:
+            break
+        rounds += 1
+        for k in range(min(2, second["negative"])):
+            v = second["directions"][:, k]
+            v = _SADDLE_STEP * v / np.max(np.abs(v))
+            for sgn, label in ((1, "+"), (-1, "-")):
+                search_solve(f"{best_rec['guess']}>escape[{rounds}.{k}{label}]",
+                             best_rec["sign"], best_x + sgn * v)
 
     local = distinct_local_optima(solutions, options.distinct_tol)
     iterations = int(sum(max(r["iterations"], 0) for r in records))
@@ -514,7 +649,25 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
     sign = best_rec["sign"]
     p = params(sign)
     problems = []
-    cert = {"guess": best_rec["guess"], "meshes": [{"N": tr.N, "J": best_rec["J"]}]}
+    cert = {"guess": best_rec["guess"], "meshes": [{"N": tr.N, "J": best_rec["J"]}],
+            "search_exit": best_rec["status"]}
+    if options.second_order:
+        cert["second_order"] = best_rec.get("second_order")
+        if cert["second_order"] is None:
+            problems.append("second-order check not run on the best optimum")
+        elif cert["second_order"]["negative"] > 0:
+            problems.append(
+                f"saddle point: the reduced Hessian has {cert['second_order']['negative']} "
+                f"negative eigenvalue(s) (smallest {cert['second_order']['min_eig']:.3e}, "
+                f"largest {cert['second_order']['max_eig']:.3e}) and {options.saddle_escapes} "
+                f"rounds of restarts along them found nothing cheaper")
+        elif cert["second_order"]["min_eig"] <= 1e-10 * cert["second_order"]["max_eig"]:
+            problems.append(
+                f"degenerate optimum: the reduced Hessian is singular (smallest eigenvalue "
+                f"{cert['second_order']['min_eig']:.3e}, largest "
+                f"{cert['second_order']['max_eig']:.3e}): J* is a minimum only to first order")
+    else:
+        problems.append("second-order check switched off")
 
     # 1. mesh refinement
     rel_error = None
@@ -528,18 +681,20 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
             iterations += max(r["iterations"], 0)
             cert["meshes"].append({"N": tr2.N, "J": r["f"] * Jfac, "status": r["status"],
                                    "iterations": r["iterations"]})
-            if not r["success"]:
-                problems.append(f"refinement to N={tr2.N} did not converge ({r['status']})")
+            if not _accepted(r):
+                problems.append(f"refinement to N={tr2.N}: {_rejection(r)}")
                 break
             J_new = r["f"] * Jfac
-            rel_error = mesh_error_estimate(J_best, J_new, options.degree)
-            cert["meshes"][-1]["change"] = abs(J_new - J_best) / abs(J_new)
+            rel_error = mesh_error_estimate(J_best, J_new, options.degree, floor=J_floor)
+            cert["meshes"][-1]["change"] = relative_change(J_new, J_best, J_floor)
             tr, best_x, J_best = tr2, r["x"], J_new
             if rel_error < options.mesh_tol:
                 break
-        if rel_error is None or rel_error >= options.mesh_tol:
-            problems.append(f"mesh refinement: estimated relative error {rel_error} >= "
-                            f"{options.mesh_tol}")
+        if rel_error is not None and rel_error >= options.mesh_tol:
+            problems.append(f"mesh refinement: estimated relative error {rel_error:.2e} >= "
+                            f"{options.mesh_tol:g} after {len(cert['meshes']) - 1} refinements")
+        elif rel_error is None and not any("refinement to" in m for m in problems):
+            problems.append("mesh refinement: no refinement was solved")
     else:
         problems.append("mesh refinement switched off")
 
@@ -554,9 +709,10 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
         J2, info = _hermite_simpson(case, tr, best_x, p, options, backend)
         cert["hermite_simpson"] = info
         if J2 is None:
-            problems.append("Hermite-Simpson transcription did not converge")
+            problems.append("Hermite-Simpson transcription: "
+                            + (info[-1].get("rejected", "not solved") if info else "not solved"))
         else:
-            cert["second_rel_diff"] = abs(J2 - J_best) / abs(J_best)
+            cert["second_rel_diff"] = relative_change(J2, J_best, J_floor)
             if cert["second_rel_diff"] > options.second_tol:
                 problems.append(f"Hermite-Simpson J differs by {cert['second_rel_diff']:.2e}")
     else:

@@ -44,8 +44,8 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-__all__ = ["LGRTranscription", "get_lgr", "lagrange_basis_matrix", "scaled_parameters",
-           "radau_data"]
+__all__ = ["LGRTranscription", "get_lgr", "get_lgr_derivatives", "lagrange_basis_matrix",
+           "scaled_parameters", "radau_data"]
 
 
 def lagrange_basis_matrix(nodes, x):
@@ -194,8 +194,9 @@ def radau_data(d: int):
     return tau, C, B
 
 
-def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LGRTranscription:
-    d = int(degree)
+def _nlp_expressions(N: int, d: int, mapped: bool):
+    """Decision vector ``x``, parameters ``p``, cost ``f``, constraints ``g`` and their bounds of
+    the scaled LGR NLP (the one definition used by the solver and by the second-order check)."""
     tau, C, B = radau_data(d)
     n_nodes = N * d + 1
     n_ctrl = N * d
@@ -217,7 +218,7 @@ def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LG
 
     # Fully expanded SX for the meshes the global search solves many times (fast evaluation);
     # the interval function mapped in MX for refinement meshes, solved once warm-started in a
-    # few iterations, where the ~5x faster build wins (N = 40: 0.1 s instead of 0.5 s).
+    # few iterations, where the ~5x faster build wins.
     sym = ca.MX if mapped else ca.SX
     x = sym.sym("x", 7 * n_nodes + 3 * n_ctrl)
     p = sym.sym("p", N_PARAMS)
@@ -240,11 +241,44 @@ def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LG
     lbg = np.zeros(g.shape[0])
     ubg = np.zeros(g.shape[0])
     ubg[-1] = ca.inf  # scalar part of qTs^-1 q(T) >= 0 selects the sign
+    return x, p, ca.sum2(costs), g, lbg, ubg, tau, B
 
-    nlp = {"x": x, "p": p, "f": ca.sum2(costs), "g": g}
+
+def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> LGRTranscription:
+    d = int(degree)
+    x, p, f, g, lbg, ubg, tau, B = _nlp_expressions(N, d, mapped)
+    nlp = {"x": x, "p": p, "f": f, "g": g}
     opts = {"print_time": False, "ipopt": dict(ipopt_options)}
     solver = ca.nlpsol(f"lgr_N{N}_d{d}{'_mapped' if mapped else ''}", "ipopt", nlp, opts)
     return LGRTranscription(N, d, solver, tau, B, lbg, ubg, dict(ipopt_options))
+
+
+_DERIVATIVES: dict = {}
+
+
+def get_lgr_derivatives(N: int, degree: int) -> ca.Function:
+    """Derivatives of the scaled LGR NLP for the second-order check (built once per mesh).
+
+    Parameters
+    ----------
+    N, degree : int
+        Mesh intervals and Radau points per interval.
+
+    Returns
+    -------
+    casadi.Function
+        ``(x, p, lam) -> (grad_f, jac_g, hess_L)`` with ``L = f + lam.g``: the cost gradient
+        (n,), the constraint Jacobian (m, n) and the Hessian of the Lagrangian (n, n), dense,
+        in the scaled variables of the module docstring.
+    """
+    key = (int(N), int(degree))
+    if key not in _DERIVATIVES:
+        x, p, f, g, *_ = _nlp_expressions(int(N), int(degree), False)
+        lam = ca.SX.sym("lam", g.shape[0])
+        hess, grad = ca.hessian(f + ca.dot(lam, g), x)
+        _DERIVATIVES[key] = ca.Function("lgr_derivatives", [x, p, lam],
+                                        [ca.gradient(f, x), ca.jacobian(g, x), hess])
+    return _DERIVATIVES[key]
 
 
 _CACHE: dict = {}
