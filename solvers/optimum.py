@@ -35,7 +35,8 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .attitude import eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
+from .attitude import (eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply,
+                       rotation_matrix, rotvec_from_quat)
 from .case import Case
 from .dynamics import angular_acceleration, quat_derivative, torque_for
 from .gap import cost_floor, relative_change
@@ -343,7 +344,64 @@ def _rejection(r) -> str:
     return f"IPOPT exit {status}"
 
 
-def second_order_check(N, degree, x, p):
+def symmetry_axes(case, qT, wT, tol=1e-9):
+    """Body axes about which the slew problem is invariant (unit vectors, body frame).
+
+    A rotation ``r`` of the body axes about a body axis ``a`` maps solutions to solutions with
+    the same boundary conditions when the inertia is axisymmetric about ``a`` (``I a = lam a``
+    and the other two moments equal), the momentum bias and the rates ``w0``, ``wT`` are along
+    ``a``, and ``q0^-1 qT`` is a rotation about ``a``. Its optima then come in one-parameter
+    families of equal cost (zero curvature along the family).
+
+    Parameters
+    ----------
+    case : Case
+        The slew.
+    qT, wT : array_like
+        Target quaternion ``[x, y, z, w]`` (inertial to body) and body rate (rad/s).
+    tol : float, optional
+        Relative tolerance of the equalities.
+
+    Returns
+    -------
+    list of ndarray
+        The symmetry axes (at most one per distinct principal moment; none for a spherical body
+        at rest with a zero-angle slew, whose optimum is the trivial one).
+    """
+    moments, vectors = np.linalg.eigh(case.inertia)
+    scale = float(np.max(moments))
+    rel = rotvec_from_quat(quat_multiply(quat_conjugate(case.q0), qT))
+    axes = []
+    for k in range(3):
+        others = [moments[j] for j in range(3) if j != k]
+        if abs(others[0] - others[1]) > tol * scale:
+            continue
+        a = vectors[:, k]
+        if all(np.linalg.norm(np.cross(a, v)) <= tol * max(1.0, np.linalg.norm(v))
+               for v in (rel, case.w0, wT, case.momentum_bias)):
+            axes.append(a)
+    return axes[:1] if len(axes) == 3 else axes  # spherical: the slew axis only
+
+
+def _symmetry_generator(tr, x, axis, q0):
+    """Tangent (scaled decision vector) of the family ``q -> L q r``, ``W -> R(r)^T W``,
+    ``U -> R(r)^T U`` with ``r`` a rotation about the body axis ``axis`` and
+    ``L = q0 r^-1 q0^-1`` (which keeps ``q(0) = q0``), by a central difference in the rotation
+    angle."""
+    S, U = tr.unpack(x)
+
+    def moved(eps):
+        r = quat_from_rotvec(eps * np.asarray(axis, float))
+        L = quat_multiply(quat_multiply(q0, quat_conjugate(r)), quat_conjugate(q0))
+        q = quat_multiply(quat_multiply(L, S[0:4].T), r).T
+        R = rotation_matrix(r).T
+        return tr.pack(np.vstack([q, R @ S[4:7]]), R @ U)
+
+    eps = 1e-6
+    return (moved(eps) - moved(-eps)) / (2 * eps)
+
+
+def second_order_check(N, degree, x, p, generators=()):
     """First- and second-order optimality figures of a point of the scaled LGR NLP.
 
     The multipliers are the least-squares solution of ``grad f + A^T lam = 0`` (independent of
@@ -368,23 +426,76 @@ def second_order_check(N, degree, x, p):
     dict
         ``stationarity`` (max-norm of ``grad f + A^T lam``, scaled units), ``min_eig`` and
         ``max_eig`` of the reduced Hessian, ``negative`` (number of eigenvalues below
-        ``-1e-8 max_eig``) and ``directions`` ((n, k) feasible directions of negative curvature,
-        most negative first, for restarts; not JSON).
+        ``-1e-8 max_eig``), ``directions`` ((n, k) feasible directions of negative curvature,
+        most negative first, for restarts; not JSON), and with ``generators``: ``symmetric``
+        (number of them that are feasible flat directions) and ``min_eig_transverse`` (the
+        smallest eigenvalue on the complement of their span, the curvature that decides
+        certification of a family of optima).
+
+    Other Parameters
+    ----------------
+    generators : sequence of ndarray, optional
+        Tangents of continuous symmetries of the problem (:func:`symmetry_axes`).
     """
+    from scipy.linalg import eigh
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
     fun = get_lgr_derivatives(N, degree)
     m = fun.size1_out(1)
-    grad, A, _ = (np.array(v) for v in fun(x, p, np.zeros(m)))
-    grad, A = grad.ravel(), A[:-1]  # drop the inactive sign-selecting inequality
-    lam = np.linalg.lstsq(A.T, -grad, rcond=None)[0]
+    grad, A, _ = fun(x, p, np.zeros(m))
+    grad = np.array(grad).ravel()
+    A = csc_matrix(A.sparse())[:-1]  # drop the inactive sign-selecting inequality
+    n_states = 7 * (N * degree + 1)
+    # Rows: initial state and collocation defects (square in the states: the initial value
+    # problem, invertible), then the 6 terminal conditions. Feasible directions: any control
+    # change dU, the states following from the linearised dynamics, projected on the terminal
+    # conditions.
+    A = A.tocsr()
+    dyn, term = A[:n_states], A[n_states:]
+    dyn_S, dyn_U = dyn[:, :n_states].tocsc(), dyn[:, n_states:].toarray()
+    lu = splu(dyn_S)
+    sens = -lu.solve(dyn_U)  # dS/dU, (n_states, n_controls)
+    basis = np.vstack([sens, np.eye(dyn_U.shape[1])])  # directions satisfying the dynamics
+    term_red = term @ basis  # (6, n_controls)
+    _, sv, vt = np.linalg.svd(term_red)
+    rank = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300)))
+    Zu = vt[rank:].T
+    Z = basis @ Zu  # a basis of the null space of A (not orthonormal)
+    # least-squares multipliers from the normal equations (A A^T is sparse and nonsingular)
+    lam = splu(csc_matrix(A @ A.T)).solve(-(A @ grad))
     residual = grad + A.T @ lam
-    H = np.array(fun(x, p, np.concatenate([lam, [0.0]]))[2])
-    Q, _ = np.linalg.qr(A.T, mode="complete")
-    Z = Q[:, A.shape[0]:]
-    eig, vec = np.linalg.eigh(Z.T @ H @ Z)
+    H = fun(x, p, np.concatenate([lam, [0.0]]))[2]
+    H = csc_matrix(H.sparse())
+    # generalised problem with the Gram matrix: the eigenvalues are those of the reduced
+    # Hessian in an orthonormal basis of the null space (Euclidean metric of x)
+    eig, vec = eigh(Z.T @ (H @ Z), Z.T @ Z)
     scale = max(abs(eig[-1]), 1e-300)
     negative = int(np.sum(eig < -1e-8 * scale))
+    extra = {}
+    flat = []
+    for gen in generators:
+        gen = np.asarray(gen, float)
+        norm = np.linalg.norm(gen)
+        # a generator that (nearly) vanishes leaves the point fixed: no family through it
+        if (norm <= 1e-6 * max(1.0, np.linalg.norm(x))
+                or np.linalg.norm(A @ gen) > 1e-6 * norm * max(1.0, abs(A).max())):
+            continue
+        if abs(gen @ (H @ gen)) <= 1e-8 * scale * norm**2:
+            flat.append(gen / norm)
+    if generators:
+        # eigenvalues of the reduced Hessian on the complement of the symmetry directions:
+        # project the generators out of the null-space basis (Gram-weighted)
+        Zc = Z
+        if flat:
+            G = np.array(flat).T
+            coef = np.linalg.lstsq(Z, G, rcond=None)[0]  # generators in the basis Z
+            Qc, _ = np.linalg.qr(coef, mode="complete")
+            Zc = Z @ Qc[:, len(flat):]
+        eig_c = eigh(Zc.T @ (H @ Zc), Zc.T @ Zc, eigvals_only=True)
+        extra = {"symmetric": len(flat), "min_eig_transverse": float(eig_c[0])}
     return {"stationarity": float(np.max(np.abs(residual))), "min_eig": float(eig[0]),
-            "max_eig": float(eig[-1]), "negative": negative,
+            "max_eig": float(eig[-1]), "negative": negative, **extra,
             "directions": Z @ vec[:, :negative]}
 def _solve_nlp(solver, x0, p, lbg, ubg):
     """Run an nlpsol; returns dict(x, f, status, success, iterations, seconds, g_viol)."""
@@ -626,9 +737,12 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
     # the invariant eigen-axis subspace, where a saddle looks like a minimum)
     second = None
     rounds = 0
+    sym_axes = symmetry_axes(case, qT, wT)
     while solutions and options.second_order:
         best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
-        second = second_order_check(tr.N, options.degree, best_x, params(best_rec["sign"]))
+        generators = [_symmetry_generator(tr, best_x, a, case.q0) for a in sym_axes]
+        second = second_order_check(tr.N, options.degree, best_x, params(best_rec["sign"]),
+                                    generators)
         best_rec["second_order"] = {k: v for k, v in second.items() if k != "directions"}
         if second["negative"] == 0 or rounds >= options.saddle_escapes:
             break
@@ -661,6 +775,12 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
                 f"negative eigenvalue(s) (smallest {cert['second_order']['min_eig']:.3e}, "
                 f"largest {cert['second_order']['max_eig']:.3e}) and {options.saddle_escapes} "
                 f"rounds of restarts along them found nothing cheaper")
+        elif (cert["second_order"].get("symmetric", 0) > 0
+              and cert["second_order"]["min_eig_transverse"]
+              > 1e-10 * cert["second_order"]["max_eig"]):
+            cert["degenerate_by_symmetry"] = (
+                "the optimum is one of a continuous family of equal cost (rotations about the "
+                "body's symmetry axis); the curvature across the family is positive")
         elif cert["second_order"]["min_eig"] <= 1e-10 * cert["second_order"]["max_eig"]:
             problems.append(
                 f"degenerate optimum: the reduced Hessian is singular (smallest eigenvalue "

@@ -182,3 +182,24 @@ def test_stress_family_full():
         worst["resim"] = max(worst["resim"], r.resim["rel_diff_J"])
         worst["second"] = max(worst["second"], r.certification["second_rel_diff"])
     print("worst certification figures:", worst)
+
+
+def test_second_order_check_against_dense_null_space():
+    """Sparse sensitivity reduction against a dense SVD null space and dense least squares."""
+    import scipy.linalg as sl
+
+    from solvers.transcription_lgr import get_lgr_derivatives
+
+    case = _about_z([10.0, 20.0, 30.0], 150.0)
+    tr, x, p, _ = _eigen_axis_stationary_point(case)
+    check = second_order_check(tr.N, tr.degree, x, p)
+    fun = get_lgr_derivatives(tr.N, tr.degree)
+    grad, A, _ = (np.array(v) for v in fun(x, p, np.zeros(fun.size1_out(1))))
+    A = A[:-1]
+    lam = np.linalg.lstsq(A.T, -grad.ravel(), rcond=None)[0]
+    H = np.array(fun(x, p, np.concatenate([lam, [0.0]]))[2])
+    Z = sl.null_space(A)
+    eig = np.linalg.eigvalsh(Z.T @ H @ Z)
+    assert check["min_eig"] == pytest.approx(eig[0], rel=1e-6)
+    assert check["max_eig"] == pytest.approx(eig[-1], rel=1e-6)
+    assert check["negative"] == int(np.sum(eig < -1e-8 * eig[-1])) == 2
