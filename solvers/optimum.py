@@ -42,7 +42,7 @@ from .dynamics import angular_acceleration, quat_derivative, torque_for
 from .gap import cost_floor, relative_change
 from .jsonsafe import json_safe
 from .transcription_hs import get_hs
-from .transcription_lgr import get_lgr, get_lgr_derivatives, lagrange_basis_matrix, scaled_parameters
+from .transcription_lgr import get_lgr, get_lgr_derivatives, scaled_parameters
 
 __all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "search_and_certify",
            "initial_guesses", "mesh_error_estimate", "second_order_check", "ACCEPTED_EXITS"]
@@ -437,6 +437,15 @@ def second_order_check(N, degree, x, p, generators=()):
     generators : sequence of ndarray, optional
         Tangents of continuous symmetries of the problem (:func:`symmetry_axes`).
     """
+    from threadpoolctl import threadpool_limits
+
+    # dense products of a few hundred columns: one BLAS thread (on a loaded machine a
+    # multithreaded BLAS is many times slower here, and the sweeps run one process per core)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _second_order_check(N, degree, x, p, generators)
+
+
+def _second_order_check(N, degree, x, p, generators):
     from scipy.linalg import eigh
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
@@ -535,9 +544,15 @@ def _resimulate(case, tr, x, qT_target, wT_target):
         vals = vals * ic / T**2
         t_a, t_b = k * T / N, (k + 1) * T / N
 
-        def rhs(t, yy, nodes=nodes, vals=vals, t_a=t_a):
+        # monomial coefficients of the interpolating torque polynomial (Vandermonde solve,
+        # exact for d <= 9 nodes in [0, 1]); Horner evaluation per right-hand side call
+        coeffs = np.linalg.solve(np.vander(nodes, increasing=True), vals.T)  # (d, 3)
+
+        def rhs(t, yy, coeffs=coeffs, t_a=t_a):
             s = (t - t_a) * N / T
-            M = vals @ lagrange_basis_matrix(nodes, [s])[0]
+            M = coeffs[-1].copy()
+            for c in coeffs[-2::-1]:
+                M = M * s + c
             q, w = yy[:4], yy[4:7]
             return np.concatenate([quat_derivative(q, w),
                                    angular_acceleration(I, Iinv, h, w, M), [M @ M]])
