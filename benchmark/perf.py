@@ -50,11 +50,12 @@ DEFAULT_OUT = "results/perf.json"
 
 FULL = dict(sim_cases=256, ref_cases=16, duration=180.0, mesh_sizes=(10, 20, 40, 80),
             sweep_sizes=(64, 128, 256, 512), worker_cases=(256, 1024), memory_cases=1000,
-            optimum_case="paper-3", optimum_options={})
+            optimum_case="paper-3", optimum_options={}, family_cases=100, family_seed=11)
 QUICK = dict(sim_cases=16, ref_cases=2, duration=20.0, mesh_sizes=(5, 10), sweep_sizes=(8, 16),
              worker_cases=(16,), memory_cases=50, optimum_case="paper-3",
              optimum_options=dict(mesh_intervals=10, windings=(0,), max_refinements=1,
-                                  hs_intervals=40, mesh_tol=1e-3, second_tol=1e-3))
+                                  hs_intervals=40, mesh_tol=1e-3, second_tol=1e-3),
+             family_cases=4, family_seed=11)
 
 
 def _machine() -> dict:
@@ -167,13 +168,22 @@ def _split(solves, build_seconds, wall, builds=None):
     return out
 
 
+def _clear_nlp_caches():
+    """Forget every built NLP (and the second-order check's derivatives), so that the next
+    timed run pays its builds."""
+    from solvers import transcription_hs, transcription_lgr
+
+    transcription_lgr._CACHE.clear()
+    transcription_lgr._DERIVATIVES.clear()
+    transcription_hs._CACHE.clear()
+
+
 def _run_candidate(case, options, cold=True):
     """solve_optimum (from cold NLP caches if ``cold``), every build and IPOPT solve recorded."""
     from solvers import optimum, transcription_hs, transcription_lgr
 
     if cold:
-        transcription_lgr._CACHE.clear()
-        transcription_hs._CACHE.clear()
+        _clear_nlp_caches()
     solves, builds = [], []
     orig_solve, orig_lgr, orig_hs = optimum._solve_nlp, optimum.get_lgr, optimum.get_hs
 
@@ -213,6 +223,7 @@ def bench_optimum(cfg, emit):
     cand, cand_split = _run_candidate(case, options, cold=True)
     warm, warm_split = _run_candidate(case, options, cold=False)
     record = []
+    _clear_nlp_caches()  # the baseline pays the second-order check's derivative build too
     t0 = time.perf_counter()
     base = solve_optimum_baseline(case, options, record=record)
     wall = time.perf_counter() - t0
@@ -254,6 +265,84 @@ def bench_optimum(cfg, emit):
 # ---------------------------------------------------------------------------------------------
 # scaling
 # ---------------------------------------------------------------------------------------------
+def _family_inputs(cases, laws=("lagrange", "osculating")):
+    """Law histories (warm starts) and matched terminal states of a family, simulated once by
+    the batched simulator (outside both timings)."""
+    from .sweep import simulate_laws
+
+    sims = {law: simulate_laws(cases, law, _simulation_options(), histories=True)
+            for law in laws}
+    warm, matched = [], []
+    for j in range(len(cases)):
+        ok = {law: sims[law][j] for law in laws
+              if not isinstance(sims[law][j], BaseException) and sims[law][j].status == "ok"}
+        warm.append({law: sim.history for law, sim in ok.items()})
+        matched.append({law: (sim.q_T, sim.w_T, sim.history) for law, sim in ok.items()})
+    return warm, matched
+
+
+def _simulation_options():
+    from solvers.simulate import SimulationOptions
+
+    return SimulationOptions()
+
+
+def bench_sweep_optimum(cfg, emit):
+    """Certified optima of a seeded family: per-case path against the family path."""
+    from solvers.optimum import OptimumOptions, solve_optimum, solve_optimum_family
+
+    from .random_cases import random_cases
+
+    cases = random_cases(cfg["family_cases"], cfg["family_seed"], duration=60.0,
+                         sample_period=1.0)
+    options = OptimumOptions()
+    warm, matched = _family_inputs(cases)
+
+    _clear_nlp_caches()
+    t0 = time.perf_counter()
+    per_case = []
+    for case, w, m in zip(cases, warm, matched):
+        own = solve_optimum(case, options, warm_starts=w)
+        per_case.append({"optimum": own, "matched": {
+            law: solve_optimum(case, options, warm_starts={law: traj}, terminal=(q_T, w_T))
+            for law, (q_T, w_T, traj) in m.items()}})
+    base_wall = time.perf_counter() - t0
+
+    _clear_nlp_caches()
+    t0 = time.perf_counter()
+    family = solve_optimum_family(cases, options, warm_starts=warm, matched=matched,
+                                  neighbours=[])
+    cand_wall = time.perf_counter() - t0
+
+    diffs, statuses, mismatches = [], [], []
+    for case, a, b in zip(cases, per_case, family):
+        pairs = [("optimum", a["optimum"], b["optimum"])] + [
+            (law, a["matched"][law], b["matched"].get(law)) for law in a["matched"]]
+        for what, ra, rb in pairs:
+            statuses += [ra.status, rb.status if rb is not None else "missing"]
+            if rb is None:
+                continue
+            d = abs(ra.J - rb.J) / max(abs(ra.J), 1e-300)
+            diffs.append(d)
+            if d > 1e-9:
+                mismatches.append(f"{case.name}/{what}: {ra.J:.12g} vs {rb.J:.12g}")
+    n_solves = len(diffs)
+    certified = sum(s == "certified" for s in statuses)
+    diff = max(diffs) if diffs else float("nan")
+    ratio = base_wall / cand_wall
+    passed = ratio >= 4 and diff <= 1e-9 and certified == len(statuses)
+    note = (f"{len(cases)} cases, {n_solves} optima each way (own + matched per law); "
+            f"certified {certified}/{len(statuses)}; per case {base_wall / len(cases):.3g}s vs "
+            f"{cand_wall / len(cases):.3g}s"
+            + (f"; J* mismatches: {'; '.join(mismatches[:5])}" if mismatches else ""))
+    emit(dict(name="sweep_optimum", ratio=ratio, baseline_seconds=base_wall,
+              candidate_seconds=cand_wall, max_rel_diff=diff, n_cases=len(cases),
+              n_optima=n_solves, certified=certified, n_statuses=len(statuses),
+              mismatches=mismatches, target="ratio >= 4, J* equal to 1e-9, all certified",
+              passed=passed, load_average=list(os.getloadavg())),
+         _line("sweep_optimum", ratio, base_wall, cand_wall, diff, note))
+
+
 def bench_mesh_scaling(cfg, emit, case, options):
     from solvers.optimum import (_solve_nlp, _trajectory_to_lgr, initial_guesses)
     from solvers.transcription_lgr import get_lgr, scaled_parameters
@@ -427,6 +516,8 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
         bench_case_scaling(cfg, emit)
     if want("memory"):
         bench_memory(cfg, emit)
+    if want("sweep_optimum"):
+        bench_sweep_optimum(cfg, emit)
     report["total_seconds"] = time.perf_counter() - started
     report["machine"]["load_average_end"] = (list(os.getloadavg())
                                              if hasattr(os, "getloadavg") else None)
@@ -435,7 +526,7 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     return report
 
 
-_TARGETS = ("simulator", "optimum", "mesh", "cases", "memory")
+_TARGETS = ("simulator", "optimum", "mesh", "cases", "memory", "sweep_optimum")
 
 
 def _configure(parser):

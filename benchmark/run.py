@@ -35,7 +35,7 @@ from solvers.simulate import SimulationOptions, simulate
 
 from .io import provenance, write_csv, write_json
 
-__all__ = ["RunOptions", "run_case", "run_cases", "write_run", "case_csv_rows"]
+__all__ = ["RunOptions", "run_case", "run_cases", "write_run", "case_csv_rows", "family_optima"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,11 +98,61 @@ def _curvature_audit(case) -> dict:
     return out
 
 
-def run_case(case, options: RunOptions, simulations=None) -> dict:
+def family_optima(cases, simulations, options: RunOptions) -> list:
+    """Optima of a whole family for :func:`run_case` (``optima=``), by the family path.
+
+    Parameters
+    ----------
+    cases : sequence of Case
+        The family.
+    simulations : dict
+        ``{law: [SimulationResult or exception, ...]}``, one per case, with histories.
+    options : RunOptions
+        ``options.optimum`` must be set.
+
+    Returns
+    -------
+    list of dict
+        Per case ``{"optimum": OptimumResult, "matched": {law: OptimumResult}}``
+        (:func:`solvers.optimum.solve_optimum_family`; the on-disk cache is not used), or
+        ``None`` for every case if the family path raised (:func:`run_case` then solves each
+        case on its own, where the error is reported per case).
+    """
+    from solvers.optimum import solve_optimum_family
+
+    warm, matched = [], []
+    for j in range(len(cases)):
+        ok = {law: sims[j] for law, sims in simulations.items()
+              if law in options.laws and not isinstance(sims[j], BaseException)
+              and sims[j].status == "ok"}
+        warm.append({law: sim.history for law, sim in ok.items()})
+        matched.append({law: (sim.q_T, sim.w_T, sim.history) for law, sim in ok.items()}
+                       if options.matched_gap else {})
+    try:
+        return solve_optimum_family(cases, options.optimum, warm_starts=warm, matched=matched)
+    except Exception:  # noqa: BLE001 - run_case then solves each case on its own and reports
+        return [None] * len(cases)
+
+
+def run_case(case, options: RunOptions, simulations=None, optima=None) -> dict:
     """Simulate every law on ``case`` and, unless disabled, solve the optimum and the gaps.
 
-    ``simulations`` (``{law: SimulationResult}`` with histories) replaces the per-case
-    simulations, e.g. by results of the batched simulator in a sweep.
+    Parameters
+    ----------
+    case : Case
+        The slew.
+    options : RunOptions
+        What to run.
+    simulations : dict, optional
+        ``{law: SimulationResult}`` with histories, replacing the per-case simulations (e.g.
+        results of the batched simulator in a sweep).
+    optima : dict, optional
+        ``{"optimum": OptimumResult, "matched": {law: OptimumResult}}`` already solved for this
+        case (an element of :func:`family_optima`), replacing the per-case optimum solves.
+
+    Returns
+    -------
+    dict
 
     Returns a dict with the JSON entry (``"entry"``), the simulation results (``"laws"``) and
     the optimum result objects (``"optimum"``, ``"matched"``) for the CSV writers.
@@ -131,7 +181,8 @@ def run_case(case, options: RunOptions, simulations=None) -> dict:
         from .optimum_cache import cached_optimum
 
         warm = {name: sim.history for name, sim in sims.items() if sim.status == "ok"}
-        optimum = cached_optimum(case, options.optimum, options.cache_dir, warm_starts=warm)
+        optimum = (optima["optimum"] if optima is not None else
+                   cached_optimum(case, options.optimum, options.cache_dir, warm_starts=warm))
         floor = cost_floor(case.inertia, case.duration)
         entry["optimum"] = {**optimum.to_dict(), **_trajectory_measures(case, optimum),
                             "J_floor": floor}
@@ -144,9 +195,9 @@ def run_case(case, options: RunOptions, simulations=None) -> dict:
             if sim.status != "ok" or not options.matched_gap:
                 continue
             # the optimum to the terminal state this law reached, warm-started from its own path
-            match = cached_optimum(case, options.optimum, options.cache_dir,
-                                   warm_starts={name: sim.history},
-                                   terminal=(sim.q_T, sim.w_T))
+            match = (optima["matched"].get(name) if optima is not None else None) or \
+                cached_optimum(case, options.optimum, options.cache_dir,
+                               warm_starts={name: sim.history}, terminal=(sim.q_T, sim.w_T))
             matched[name] = match
             law_entry["optimum_matched"] = {
                 k: match.to_dict().get(k) for k in ("status", "message", "J", "rel_error")

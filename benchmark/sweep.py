@@ -201,11 +201,12 @@ def evaluate_task(items, options, attempt=0, crash=None):
                                             if isinstance(sims[law][j], BaseException)},
                              "simulator": simulator_id()["simulator"]})
         return json_safe(outcomes)
-    from .run import run_case
+    from .run import family_optima, run_case
 
     cases = [case for _, case in items]
     sims = {law: simulate_laws(cases, law, options.simulation, histories=True)
             for law in options.laws}
+    optima = family_optima(cases, sims, options)
     for j, (index, case) in enumerate(items):
         started = time.perf_counter()
         try:
@@ -213,7 +214,8 @@ def evaluate_task(items, options, attempt=0, crash=None):
                 if isinstance(sims[law][j], BaseException):
                     raise sims[law][j]
             entry = run_case(case, options,
-                             simulations={law: sims[law][j] for law in options.laws})["entry"]
+                             simulations={law: sims[law][j] for law in options.laws},
+                             optima=optima[j])["entry"]
         except Exception as exc:  # noqa: BLE001 - a row, the sweep goes on
             outcomes.append({"index": index, "status": "error", "message": _error_text(exc),
                              "laws": {}, "optimum": None,

@@ -45,7 +45,8 @@ from .transcription_hs import get_hs
 from .transcription_lgr import get_lgr, get_lgr_derivatives, scaled_parameters
 
 __all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "search_and_certify",
-           "initial_guesses", "mesh_error_estimate", "second_order_check", "ACCEPTED_EXITS"]
+           "initial_guesses", "mesh_error_estimate", "second_order_check", "ACCEPTED_EXITS",
+           "SearchPlan", "solve_optimum_family", "symmetry_axes"]
 
 #: IPOPT exits whose point is taken to the certification checks. ``Solved_To_Acceptable_Level``
 #: is IPOPT stopping on its looser ``acceptable_tol`` after several iterations without reaching
@@ -610,6 +611,30 @@ def _hermite_simpson(case, tr, x, p, options, backend):
     return (16 * Js[1] - Js[0]) / 15.0, info
 
 
+@dataclasses.dataclass
+class SearchPlan:
+    """How :func:`search_and_certify` chooses its starts (the certification never changes).
+
+    Attributes
+    ----------
+    guesses : bool
+        Include the generic guesses of :func:`initial_guesses` (and the QP start).
+    screen_intervals : int or None
+        Solve the trajectory starts first on this coarse LGR mesh and take only the cheapest
+        ``screen_keep`` distinct coarse optima to the search mesh.
+    screen_keep : int
+        Coarse optima kept by the screening.
+    starts : dict
+        Extra starts ``{name: (sign, x0)}``, decision vectors on the search mesh (scaled
+        variables), e.g. a solved neighbour's or the case's own optimum.
+    """
+
+    guesses: bool = True
+    screen_intervals: int | None = None
+    screen_keep: int = 2
+    starts: dict = dataclasses.field(default_factory=dict)
+
+
 class _BuiltOnce:
     """How :func:`solve_optimum` builds and solves its NLPs: each mesh built once
     (:mod:`solvers.transcription_lgr`, :mod:`solvers.transcription_hs`), the case data passed as
@@ -686,10 +711,26 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
     return search_and_certify(case, options, warm_starts, terminal, _BuiltOnce(options))
 
 
-def search_and_certify(case, options, warm_starts, terminal, backend) -> OptimumResult:
-    """The global search and certification of :func:`solve_optimum`, with the NLPs built and
-    solved by ``backend`` (``layout(N, solved_once)``, ``solve_lgr(tr, p, x0, kind)``,
-    ``solve_hs(N, p, x0)``): the one place both the solver and its benchmark baseline share."""
+def search_and_certify(case, options, warm_starts, terminal, backend,
+                       plan: "SearchPlan | None" = None) -> OptimumResult:
+    """The global search and certification of :func:`solve_optimum`.
+
+    Parameters
+    ----------
+    case, options, warm_starts, terminal
+        As for :func:`solve_optimum`.
+    backend : object
+        Builds and solves the NLPs: ``layout(N, solved_once)``, ``solve_lgr(tr, p, x0, kind)``,
+        ``solve_hs(N, p, x0)``; the one place both the solver and its benchmark baseline share.
+    plan : SearchPlan, optional
+        How the starts are chosen (the family path of :func:`solve_optimum_family`); by default
+        every start is solved on the search mesh. The certification is the same either way.
+
+    Returns
+    -------
+    OptimumResult
+    """
+    plan = plan or SearchPlan()
     t_start = time.perf_counter()
     qT, wT = (case.qT, case.wT) if terminal is None else terminal
     qT = np.asarray(qT, float) / np.linalg.norm(qT)
@@ -704,8 +745,10 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
         return scaled_parameters(case.inertia, case.momentum_bias, T, case.q0, case.w0,
                                  sign * qT, wT)[0]
 
-    guesses = initial_guesses(case, qT, wT, options.windings)
-    if not options.search:
+    guesses = initial_guesses(case, qT, wT, options.windings) if plan.guesses else {}
+    if not plan.guesses:
+        starts = {}
+    elif not options.search:
         # the plain slerp guess towards qT as given: the winding that ends on +qT the short way
         name = "eigen[+0]" if guesses["eigen[+0]"][0] == 1 else "eigen[-1]"
         starts = {f"slerp:{name}": guesses[name]}
@@ -738,7 +781,42 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
         if converged:
             solutions.append((rec, r["x"]))
 
+    screened = {}
+    if plan.screen_intervals and len(starts) > plan.screen_keep:
+        # screening: every trajectory start on a coarse mesh; the cheapest few go on to the
+        # search mesh from their coarse solutions (the rest are recorded as screened out)
+        trc = backend.layout(plan.screen_intervals)
+        ranked = []
+        for name, (sign, traj) in starts.items():
+            try:
+                xc, _ = _trajectory_to_lgr(trc, traj, case)
+            except Exception:  # noqa: BLE001 - a bad guess is simply not a candidate
+                continue
+            r = backend.solve_lgr(trc, params(sign), xc, "screen")
+            screened[name] = dict(J=r["f"] * Jfac, status=r["status"],
+                                  iterations=r["iterations"])
+            if _accepted(r):
+                ranked.append((r["f"], name, sign, r["x"]))
+        ranked.sort(key=lambda item: item[0])
+        kept = []
+        for f, name, sign, xc in ranked:
+            if any(k[2] == sign and abs(k[0] - f) <= 1e-3 * max(abs(f), 1e-300) for k in kept):
+                continue  # the same coarse optimum as a kept start
+            kept.append((f, name, sign, xc))
+            if len(kept) == plan.screen_keep:
+                break
+        if kept:
+            starts = {}
+            for _, name, sign, xc in kept:
+                S, _ = trc.evaluate(xc, tr.node_times())
+                _, U = trc.evaluate(xc, tr.control_times())
+                starts[f"{name}@N{trc.N}"] = (sign, tr.pack(S, U))
+    for name, (sign, x0) in dict(plan.starts).items():
+        starts[name] = (sign, np.asarray(x0, float))
     for name, (sign, traj) in starts.items():
+        if isinstance(traj, np.ndarray):
+            search_solve(name, sign, traj)
+            continue
         try:
             x0, _ = _trajectory_to_lgr(tr, traj, case)
         except Exception as exc:
@@ -746,6 +824,12 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
                                 iterations=0, converged=False, rejected=f"bad guess: {exc}"))
             continue
         search_solve(name, sign, x0)
+    if screened:
+        records.append(dict(guess="screening", sign=0, J=float("nan"), status="screened",
+                            iterations=int(sum(max(v["iterations"], 0)
+                                               for v in screened.values())),
+                            converged=False, starts=screened,
+                            rejected="coarse-mesh screening of the starts"))
 
     # second-order check of the best optimum; from a saddle, restart along the directions of
     # negative curvature (the symmetric starts of a slew about a principal axis all stay in
@@ -775,6 +859,7 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
         return failed_search(records, iterations, time.perf_counter() - t_start, options)
 
     best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
+    search_N, search_x = tr.N, best_x
     sign = best_rec["sign"]
     p = params(sign)
     problems = []
@@ -861,6 +946,117 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
 
     status = "certified" if not problems else "unconverged"
     message = "all certification checks passed" if not problems else "; ".join(problems)
-    return OptimumResult(status, message, float(J_best), rel_error, int(sign), iterations,
-                         time.perf_counter() - t_start, local, resim, J2, options.as_dict(),
-                         traj, records, cert)
+    result = OptimumResult(status, message, float(J_best), rel_error, int(sign), iterations,
+                           time.perf_counter() - t_start, local, resim, J2, options.as_dict(),
+                           traj, records, cert)
+    result.search_solution = {"N": search_N, "x": search_x, "sign": int(sign), "q0": case.q0}
+    return result
+
+
+# ---------------------------------------------------------------------------------------------
+# Families of cases
+# ---------------------------------------------------------------------------------------------
+def _family_features(case):
+    """Scaled description of a case for the nearest-neighbour warm start: the problem depends
+    on q0 and qT only through q0^-1 qT, and on I, T through In, W0 = T w0, WT = T wT."""
+    ic = float(np.trace(case.inertia) / 3.0)
+    rel = rotvec_from_quat(quat_multiply(quat_conjugate(case.q0), case.qT))
+    return np.concatenate([np.diag(case.inertia) / ic, rel, case.w0 * case.duration,
+                           case.wT * case.duration])
+
+
+def _moved_solution(tr, solution, case, qT):
+    """A neighbour's search solution as a start for ``case``: its attitudes rotated (left, in
+    the inertial frame) so that they start at ``case.q0``; rates and torques (body frame,
+    scaled) unchanged. Returns ``(sign, x0)`` with the sign of ``qT`` it ends nearest."""
+    S, U = tr.unpack(solution["x"])
+    L = quat_multiply(case.q0, quat_conjugate(solution["q0"]))
+    q = quat_multiply(L, S[0:4].T)
+    sign = 1 if np.dot(q[-1], qT) >= 0 else -1
+    return sign, tr.pack(np.vstack([q.T, S[4:7]]), U)
+
+
+# Solved search solutions of this process, for neighbour warm starts across calls (a sweep's
+# worker solves one task after another): bounded, newest last.
+_NEIGHBOURS: list = []
+_MAX_NEIGHBOURS = 512
+
+
+def solve_optimum_family(cases, options: OptimumOptions | None = None, warm_starts=None,
+                         matched=None, screen_intervals=8, screen_keep=2, neighbours=None):
+    """Certified optima of a family of cases, and of each law's matched terminal state, fast.
+
+    Every result is certified exactly as by :func:`solve_optimum` (second-order check, mesh
+    refinement, re-integration, Hermite-Simpson); only the choice of starts differs:
+
+    * the case's own optimum: the generic guesses and the laws' trajectories are screened on a
+      coarse LGR mesh (``screen_intervals``) and only the ``screen_keep`` cheapest distinct
+      coarse optima, plus the solution of the nearest already solved case of the family (in the
+      scaled parameters In, q0^-1 qT, T w0, T wT), are solved on the search mesh;
+    * a law's matched optimum (the terminal state the law reached): started from the case's
+      own optimum and from the law's trajectory only (no generic guesses).
+
+    The NLPs are built once per process (:func:`solvers.transcription_lgr.get_lgr`) and reused
+    for every case.
+
+    Parameters
+    ----------
+    cases : sequence of Case
+        The family.
+    options : OptimumOptions, optional
+        As for :func:`solve_optimum`.
+    warm_starts : sequence of dict, optional
+        Per case, ``{name: {"t", "q", "w", "M"}}`` trajectories (e.g. the laws' histories).
+    matched : sequence of dict, optional
+        Per case, ``{law: (q_T, w_T, trajectory)}``: the terminal state (quaternion ``[x, y, z,
+        w]`` inertial to body, body rate rad/s) a law reached and its trajectory.
+    screen_intervals : int, optional
+        Coarse mesh of the screening (``None``: no screening).
+    screen_keep : int, optional
+        Coarse optima taken to the search mesh.
+    neighbours : list, optional
+        Store of solved cases ``[(features, search solution)]`` searched for the nearest
+        neighbour and appended to; by default the process-wide store, so that successive calls
+        in one worker (one per task of a sweep) warm-start from each other.
+
+    Returns
+    -------
+    list of dict
+        Per case ``{"optimum": OptimumResult, "matched": {law: OptimumResult}}``.
+    """
+    options = options or OptimumOptions()
+    backend = _BuiltOnce(options)
+    tr = backend.layout(options.mesh_intervals)
+    solved = _NEIGHBOURS if neighbours is None else neighbours  # (features, search solution)
+    out = []
+    for i, case in enumerate(cases):
+        warm = (warm_starts[i] if warm_starts is not None else None) or {}
+        qT = np.asarray(case.qT, float) / np.linalg.norm(case.qT)
+        extra = {}
+        usable = [(f, sol) for f, sol in solved
+                  if sol["N"] == tr.N and sol["x"].size == tr.n_state_nodes * 7 + tr.n_controls * 3]
+        if usable:
+            feats = _family_features(case)
+            j = int(np.argmin([np.linalg.norm(f - feats) for f, _ in usable]))
+            extra["neighbour"] = _moved_solution(tr, usable[j][1], case, qT)
+        plan = SearchPlan(guesses=True, screen_intervals=screen_intervals,
+                          screen_keep=screen_keep, starts=extra)
+        own = search_and_certify(case, options, warm, None, backend, plan)
+        own_solution = getattr(own, "search_solution", None)
+        if own.status == "certified" and own_solution is not None:
+            solved.append((_family_features(case), own_solution))
+            if neighbours is None and len(solved) > _MAX_NEIGHBOURS:
+                del solved[0]
+        results = {"optimum": own, "matched": {}}
+        for law, (q_T, w_T, traj) in ((matched[i] if matched is not None else None)
+                                      or {}).items():
+            starts = {}
+            if own_solution is not None:
+                qTl = np.asarray(q_T, float) / np.linalg.norm(q_T)
+                sign = 1 if np.dot(own_solution["sign"] * qT, qTl) >= 0 else -1
+                starts["own optimum"] = (sign, own_solution["x"])
+            mplan = SearchPlan(guesses=own_solution is None, starts=starts)
+            results["matched"][law] = search_and_certify(case, options, {law: traj},
+                                                         (q_T, w_T), backend, mplan)
+        out.append(results)
+    return out
