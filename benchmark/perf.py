@@ -21,6 +21,11 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
     IPOPT solve time against the LGR mesh size N (fitted exponent), batched-sweep wall time
     against the number of cases (fitted exponent, 1 = linear) and against 1 and 2 worker
     processes (speed-up and parallel efficiency).
+``sweep_optimum``
+    A seeded family of 100 random cases (own optimum and the matched optimum of each law):
+    per-case :func:`solvers.optimum.solve_optimum` against
+    :func:`solvers.optimum.solve_optimum_family` in one run. Target: >= 4x, every J* equal to
+    1e-9, every status certified.
 ``memory``
     Peak RSS of a 1,000-case batched run of both laws in a fresh subprocess (``VmHWM`` from
     ``/proc/self/status``; ``resource.getrusage`` is the fallback, but its ``ru_maxrss``
@@ -268,27 +273,35 @@ def bench_optimum(cfg, emit):
 def _family_inputs(cases, laws=("lagrange", "osculating")):
     """Law histories (warm starts) and matched terminal states of a family, simulated once by
     the batched simulator (outside both timings)."""
-    from .sweep import simulate_laws
-
-    sims = {law: simulate_laws(cases, law, _simulation_options(), histories=True)
-            for law in laws}
-    warm, matched = [], []
-    for j in range(len(cases)):
-        ok = {law: sims[law][j] for law in laws
-              if not isinstance(sims[law][j], BaseException) and sims[law][j].status == "ok"}
-        warm.append({law: sim.history for law, sim in ok.items()})
-        matched.append({law: (sim.q_T, sim.w_T, sim.history) for law, sim in ok.items()})
-    return warm, matched
-
-
-def _simulation_options():
     from solvers.simulate import SimulationOptions
 
-    return SimulationOptions()
+    from .run import family_starts
+    from .sweep import simulate_laws
+
+    sims = {law: simulate_laws(cases, law, SimulationOptions(), histories=True) for law in laws}
+    return family_starts(sims, len(cases), laws)
 
 
 def bench_sweep_optimum(cfg, emit):
-    """Certified optima of a seeded family: per-case path against the family path."""
+    """Certified optima of a seeded family: per-case path against the family path.
+
+    The same ``cfg["family_cases"]`` random cases (:func:`benchmark.random_cases.random_cases`,
+    seed ``cfg["family_seed"]``, 60 s slews), each with its own optimum and the matched optimum
+    of each law, solved by :func:`solvers.optimum.solve_optimum` per case (what a sweep did
+    before) and by :func:`solvers.optimum.solve_optimum_family`, NLP caches cleared before
+    each. Target: ratio >= 4, every J* equal to 1e-9, every status certified.
+
+    Parameters
+    ----------
+    cfg : dict
+        Benchmark configuration (:data:`FULL` or :data:`QUICK`).
+    emit : callable
+        ``emit(entry, line)`` records the figures and prints the line.
+
+    Returns
+    -------
+    None
+    """
     from solvers.optimum import OptimumOptions, solve_optimum, solve_optimum_family
 
     from .random_cases import random_cases

@@ -35,7 +35,8 @@ from solvers.simulate import SimulationOptions, simulate
 
 from .io import provenance, write_csv, write_json
 
-__all__ = ["RunOptions", "run_case", "run_cases", "write_run", "case_csv_rows", "family_optima"]
+__all__ = ["RunOptions", "run_case", "run_cases", "write_run", "case_csv_rows", "family_optima",
+           "family_starts"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,6 +99,39 @@ def _curvature_audit(case) -> dict:
     return out
 
 
+def family_starts(simulations, n_cases, laws, matched_gap=True):
+    """Warm starts and matched terminal states of a family from its law simulations.
+
+    Parameters
+    ----------
+    simulations : dict
+        ``{law: [SimulationResult or exception, ...]}``, one per case, with histories.
+    n_cases : int
+        Number of cases.
+    laws : sequence of str
+        Laws to use.
+    matched_gap : bool, optional
+        Also the matched terminal states (else empty dicts).
+
+    Returns
+    -------
+    warm : list of dict
+        Per case ``{law: history}`` of the laws that simulated ``"ok"``.
+    matched : list of dict
+        Per case ``{law: (q_T, w_T, history)}``: the state the law reached at T (quaternion
+        ``[x, y, z, w]`` inertial to body, body rate rad/s).
+    """
+    warm, matched = [], []
+    for j in range(n_cases):
+        ok = {law: simulations[law][j] for law in laws
+              if not isinstance(simulations[law][j], BaseException)
+              and simulations[law][j].status == "ok"}
+        warm.append({law: sim.history for law, sim in ok.items()})
+        matched.append({law: (sim.q_T, sim.w_T, sim.history) for law, sim in ok.items()}
+                       if matched_gap else {})
+    return warm, matched
+
+
 def family_optima(cases, simulations, options: RunOptions) -> list:
     """Optima of a whole family for :func:`run_case` (``optima=``), by the family path.
 
@@ -120,14 +154,7 @@ def family_optima(cases, simulations, options: RunOptions) -> list:
     """
     from solvers.optimum import solve_optimum_family
 
-    warm, matched = [], []
-    for j in range(len(cases)):
-        ok = {law: sims[j] for law, sims in simulations.items()
-              if law in options.laws and not isinstance(sims[j], BaseException)
-              and sims[j].status == "ok"}
-        warm.append({law: sim.history for law, sim in ok.items()})
-        matched.append({law: (sim.q_T, sim.w_T, sim.history) for law, sim in ok.items()}
-                       if options.matched_gap else {})
+    warm, matched = family_starts(simulations, len(cases), options.laws, options.matched_gap)
     try:
         return solve_optimum_family(cases, options.optimum, warm_starts=warm, matched=matched)
     except Exception:  # noqa: BLE001 - run_case then solves each case on its own and reports

@@ -73,6 +73,18 @@ def _cell(row, key, fmt):
 
 
 def format_text(summary: dict) -> str:
+    """Plain-text table of a run summary (one row per case and law, and the optimum).
+
+    Parameters
+    ----------
+    summary : dict
+        Content of ``summary.json`` (:func:`benchmark.run.write_run`).
+
+    Returns
+    -------
+    str
+        The table; it has the absolute-excess columns when some optimum is below its floor.
+    """
     rows = summary_rows(summary)
     columns = _columns(rows)
     table = [[h for _, h, _ in columns]] + [[_cell(r, k, f) for k, _, f in columns] for r in rows]
@@ -84,6 +96,18 @@ def format_text(summary: dict) -> str:
 
 
 def format_markdown(summary: dict) -> str:
+    """Markdown table of a run summary (one row per case and law, and the optimum).
+
+    Parameters
+    ----------
+    summary : dict
+        Content of ``summary.json`` (:func:`benchmark.run.write_run`).
+
+    Returns
+    -------
+    str
+        The table; it has the absolute-excess columns when some optimum is below its floor.
+    """
     rows = summary_rows(summary)
     columns = _columns(rows)
     out = ["| " + " | ".join(h for _, h, _ in columns) + " |",
@@ -94,6 +118,18 @@ def format_markdown(summary: dict) -> str:
 
 
 def format_latex(summary: dict) -> str:
+    """LaTeX tabular of a run summary (one row per case and law, and the optimum).
+
+    Parameters
+    ----------
+    summary : dict
+        Content of ``summary.json`` (:func:`benchmark.run.write_run`).
+
+    Returns
+    -------
+    str
+        The table; it has the absolute-excess columns when some optimum is below its floor.
+    """
     rows = summary_rows(summary)
     columns = _columns(rows)
     esc = lambda s: s.replace("%", r"\%").replace("_", r"\_").replace("^2", "$^2$")  # noqa: E731

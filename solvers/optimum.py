@@ -15,6 +15,16 @@ Legendre-Gauss-Radau NLP of :mod:`solvers.transcription_lgr` (built once per mes
 from several initial guesses for both target signs, plus optional warm starts from the laws'
 closed-loop trajectories, keeps every distinct local optimum, and certifies the best one by
 
+0. a second-order check on the search mesh (:func:`second_order_check`): the reduced Hessian of
+   the Lagrangian must be positive definite (or positive across a continuous family of equal
+   optima, when the problem has a rotational symmetry, :func:`symmetry_axes`). At a saddle the
+   search restarts along the directions of negative curvature. This matters for rest-to-rest
+   slews about the major axis of flat and near-flat bodies (``I3`` near ``I1 + I2``): every
+   symmetric start stays on the eigen-axis extremal, which is a saddle there, and IPOPT, whose
+   inertia correction keeps regularising the indefinite reduced Hessian, crawls along it and
+   stops with ``Solved_To_Acceptable_Level``. The optimum leaves the eigen-axis: for
+   [10, 20, 30] kg m^2, 150 deg about z in 60 s, J* = 0.30559 against 0.34269 for the
+   eigen-axis cubic (11% less), re-integrated independently;
 1. mesh refinement (N doubled until the estimated relative error of J*, a Richardson
    estimate in the asymptotic regime, is below ``mesh_tol``: :func:`mesh_error_estimate`);
 2. re-integration of the optimal torque polynomial with scipy DOP853 (rtol 1e-12) through
@@ -24,7 +34,17 @@ closed-loop trajectories, keeps every distinct local optimum, and certifies the 
    two meshes with Richardson extrapolation) that must agree with J*.
 
 IPOPT failures are results (``status`` / ``message``), never exceptions, and a start that did
-not converge is never reported as the optimum.
+not converge is never reported as the optimum. Which IPOPT exits are taken to certification is
+:data:`ACCEPTED_EXITS`: the certification checks, not the exit string, decide whether J* is
+trusted, and a failure message gives for every start why its point was rejected.
+
+Relative figures of the certification use :func:`solvers.gap.relative_change` with the cost
+floor of :func:`solvers.gap.cost_floor`, so an optimum of zero cost (a zero-angle slew) is
+certified without a division by zero.
+
+:func:`solve_optimum_family` solves whole families (sweeps) with the same certification and
+fewer solves: coarse-mesh screening of the starts, nearest-neighbour warm starts, and matched
+re-solves started from the case's own optimum.
 """
 
 from __future__ import annotations
@@ -572,8 +592,33 @@ def _resimulate(case, tr, x, qT_target, wT_target):
 
 
 def certify_resimulation(case, tr, x, qT, wT, J, options, problems):
-    """Re-integrate the optimal torque (:func:`_resimulate`) and append to ``problems`` every
-    check that fails (J to ``resim_tol``, terminal attitude and rate); returns the figures."""
+    """Re-integrate the optimal torque and append to ``problems`` every check that fails.
+
+    Parameters
+    ----------
+    case : Case
+        The slew (inertia, bias, q0, w0, T).
+    tr : LGRTranscription
+        The mesh of ``x``.
+    x : ndarray
+        Decision vector (scaled variables).
+    qT, wT : ndarray
+        Target the optimum must reach: quaternion ``[x, y, z, w]`` inertial to body, body rate
+        (rad/s).
+    J : float
+        The collocation cost J* (N^2 m^2 s).
+    options : OptimumOptions
+        Tolerances ``resim_tol``, ``terminal_tol_deg``, ``rate_tol_deg_s``.
+    problems : list of str
+        Failed checks are appended here.
+
+    Returns
+    -------
+    dict
+        ``J`` (re-integrated), ``err_T_deg``, ``rate_err_T_deg_s``, ``quat_norm_T`` and
+        ``rel_diff_J`` (:func:`solvers.gap.relative_change` with the cost floor, so J* = 0 is
+        no division by zero); empty if the integration failed.
+    """
     try:
         resim = _resimulate(case, tr, x, qT, wT)
     except Exception as exc:  # a failed check is a result
@@ -678,7 +723,25 @@ def distinct_local_optima(solutions, distinct_tol):
 
 
 def failed_search(records, iterations, seconds, options) -> "OptimumResult":
-    """The result when no start converged (a result, not an exception; J is nan)."""
+    """The result when no start reached a feasible stationary point (J is nan).
+
+    Parameters
+    ----------
+    records : list of dict
+        One per start, with ``guess`` and ``rejected`` (why its point was not taken; an IPOPT
+        exit that looks like success is never given as the reason on its own).
+    iterations : int
+        IPOPT iterations of all starts.
+    seconds : float
+        Wall time of the search.
+    options : OptimumOptions
+        The options of the search.
+
+    Returns
+    -------
+    OptimumResult
+        ``status == "failed"``.
+    """
     msg = "no start reached a feasible stationary point: " + "; ".join(
         f"{r['guess']}: {r.get('rejected', r['status'])}" for r in records)
     return OptimumResult("failed", msg, float("nan"), None, 0, iterations, seconds, [], {}, None,

@@ -166,9 +166,9 @@ def _check_member(member):
     return result
 
 
-# the default suite: flat body about its major axis, exactly 0 deg, exactly 180 deg, a
-# spherical body about a random axis, a tumbling start
-@pytest.mark.parametrize("index", [0, 1, 2, 3, 4])
+# the default suite: exactly 0 deg, exactly 180 deg, a spherical body about a random axis, a
+# tumbling start (member 0, a flat body about its major axis, is the flat-plate test above)
+@pytest.mark.parametrize("index", [1, 2, 3, 4])
 def test_stress_family_representatives(index):
     _check_member(stress_cases(index + 1)[index])
 
@@ -203,3 +203,25 @@ def test_second_order_check_against_dense_null_space():
     assert check["min_eig"] == pytest.approx(eig[0], rel=1e-6)
     assert check["max_eig"] == pytest.approx(eig[-1], rel=1e-6)
     assert check["negative"] == int(np.sum(eig < -1e-8 * eig[-1])) == 2
+
+
+def test_family_path_equals_per_case_path():
+    """solve_optimum_family: the same certified J* (own and matched) as solve_optimum."""
+    from benchmark.perf import _family_inputs
+    from benchmark.random_cases import random_cases
+    from solvers.optimum import solve_optimum_family
+
+    cases = random_cases(2, 11, duration=60.0, sample_period=1.0)
+    warm, matched = _family_inputs(cases)
+    family = solve_optimum_family(cases, warm_starts=warm, matched=matched, neighbours=[])
+    for case, w, m, got in zip(cases, warm, matched, family):
+        own = solve_optimum(case, warm_starts=w)
+        assert own.status == got["optimum"].status == "certified"
+        assert abs(own.J - got["optimum"].J) <= 1e-9 * own.J
+        # screening kept at most two starts (plus the neighbour) on the search mesh
+        fine = [r for r in got["optimum"].starts if "@N8" in r["guess"]]
+        assert 1 <= len(fine) <= 2
+        for law, (q_T, w_T, traj) in m.items():
+            ref = solve_optimum(case, warm_starts={law: traj}, terminal=(q_T, w_T))
+            assert got["matched"][law].status == "certified"
+            assert abs(ref.J - got["matched"][law].J) <= 1e-9 * ref.J
