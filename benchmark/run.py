@@ -10,6 +10,12 @@ and computes, per law,
   less than J* (negative ``gap``); ``gap_matched`` compares like with like and is >= 0 up to the
   solver's tolerance.
 
+Both come with the absolute excess (``excess = J_M - J*``, ``excess_matched``, N^2 m^2 s). An
+optimum at or below the floor ``J_floor = COST_FLOOR_REL (trace(I)/3)^2 / T^3``
+(:func:`solvers.core.gap.cost_floor`, e.g. J* = 0 of a zero-angle slew) has no relative gap: the gap is
+null and the excess is the figure (:func:`solvers.core.gap.relative_gap`, the one definition used by
+run, tables and sweep aggregates).
+
 :func:`write_run` writes ``summary.json`` and one CSV of time histories per case and law (and
 for the optimum), atomically, with the code version, case hash and options in each.
 """
@@ -23,12 +29,14 @@ from pathlib import Path
 import numpy as np
 
 from solvers.core.attitude import eigen_angle
+from solvers.core.gap import cost_floor, relative_gap
 from solvers.laws import LAW_NAMES, get_law
 from solvers.simulators.simulate import SimulationOptions, simulate
 
 from .io import provenance, write_csv, write_json
 
-__all__ = ["RunOptions", "run_case", "run_cases", "write_run", "case_csv_rows"]
+__all__ = ["RunOptions", "run_case", "run_cases", "write_run", "case_csv_rows", "family_optima",
+           "family_starts"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,10 +60,9 @@ class RunOptions:
         }
 
 
-def _gap(value, reference):
-    if value is None or reference is None or not reference > 0:
-        return None
-    return (value - reference) / reference
+def _gap(value, reference, floor):
+    """``(gap, excess)`` of a law's cost against an optimum (:func:`solvers.core.gap.relative_gap`)."""
+    return relative_gap(value, reference, floor)
 
 
 def _trajectory_measures(case, optimum) -> dict:
@@ -83,16 +90,96 @@ def _curvature_audit(case) -> dict:
         audit = curvature_audit(case)
     except Exception as exc:  # a QP failure is a result, not a crash
         return {"status": "failed", "message": str(exc)}
-    return {"status": audit["status"], "ratio": audit["ratio_total"],
-            "ratio_per_axis": list(audit["ratio"]), "J_min": audit["J_min_total"],
-            "J_cubic": audit["J_cubic_total"], "J_natural_spline": audit["J_spline_total"]}
+    out = {"status": audit["status"], "ratio": audit["ratio_total"],
+           "ratio_per_axis": list(audit["ratio"]), "J_min": audit["J_min_total"],
+           "J_cubic": audit["J_cubic_total"], "J_natural_spline": audit["J_spline_total"]}
+    if not audit["J_cubic_total"] > 0:
+        out["message"] = ("every component of the cubic is a straight line (zero curvature): "
+                          "the ratio is undefined, the cubic is trivially least-curved")
+    return out
 
 
-def run_case(case, options: RunOptions, simulations=None) -> dict:
+def family_starts(simulations, n_cases, laws, matched_gap=True):
+    """Warm starts and matched terminal states of a family from its law simulations.
+
+    Parameters
+    ----------
+    simulations : dict
+        ``{law: [SimulationResult or exception, ...]}``, one per case, with histories.
+    n_cases : int
+        Number of cases.
+    laws : sequence of str
+        Laws to use.
+    matched_gap : bool, optional
+        Also the matched terminal states (else empty dicts).
+
+    Returns
+    -------
+    warm : list of dict
+        Per case ``{law: history}`` of the laws that simulated ``"ok"``.
+    matched : list of dict
+        Per case ``{law: (q_T, w_T, history)}``: the state the law reached at T (quaternion
+        ``[x, y, z, w]`` inertial to body, body rate rad/s).
+    """
+    warm, matched = [], []
+    for j in range(n_cases):
+        ok = {law: simulations[law][j] for law in laws
+              if not isinstance(simulations[law][j], BaseException)
+              and simulations[law][j].status == "ok"}
+        warm.append({law: sim.history for law, sim in ok.items()})
+        matched.append({law: (sim.q_T, sim.w_T, sim.history) for law, sim in ok.items()}
+                       if matched_gap else {})
+    return warm, matched
+
+
+def family_optima(cases, simulations, options: RunOptions) -> list:
+    """Optima of a whole family for :func:`run_case` (``optima=``), by the family path.
+
+    Parameters
+    ----------
+    cases : sequence of Case
+        The family.
+    simulations : dict
+        ``{law: [SimulationResult or exception, ...]}``, one per case, with histories.
+    options : RunOptions
+        ``options.optimum`` must be set.
+
+    Returns
+    -------
+    list of dict
+        Per case ``{"optimum": OptimumResult, "matched": {law: OptimumResult}}``
+        (:func:`solvers.optimal_control.optimum.solve_optimum_family`; the on-disk cache is not used), or
+        ``None`` for every case if the family path raised (:func:`run_case` then solves each
+        case on its own, where the error is reported per case).
+    """
+    from solvers.optimal_control.optimum import solve_optimum_family
+
+    warm, matched = family_starts(simulations, len(cases), options.laws, options.matched_gap)
+    try:
+        return solve_optimum_family(cases, options.optimum, warm_starts=warm, matched=matched)
+    except Exception:  # noqa: BLE001 - run_case then solves each case on its own and reports
+        return [None] * len(cases)
+
+
+def run_case(case, options: RunOptions, simulations=None, optima=None) -> dict:
     """Simulate every law on ``case`` and, unless disabled, solve the optimum and the gaps.
 
-    ``simulations`` (``{law: SimulationResult}`` with histories) replaces the per-case
-    simulations, e.g. by results of the batched simulator in a sweep.
+    Parameters
+    ----------
+    case : Case
+        The slew.
+    options : RunOptions
+        What to run.
+    simulations : dict, optional
+        ``{law: SimulationResult}`` with histories, replacing the per-case simulations (e.g.
+        results of the batched simulator in a sweep).
+    optima : dict, optional
+        ``{"optimum": OptimumResult, "matched": {law: OptimumResult}}`` already solved for this
+        case (an element of :func:`family_optima`), replacing the per-case optimum solves.
+
+    Returns
+    -------
+    dict
 
     Returns a dict with the JSON entry (``"entry"``), the simulation results (``"laws"``) and
     the optimum result objects (``"optimum"``, ``"matched"``) for the CSV writers.
@@ -121,25 +208,30 @@ def run_case(case, options: RunOptions, simulations=None) -> dict:
         from .optimum_cache import cached_optimum
 
         warm = {name: sim.history for name, sim in sims.items() if sim.status == "ok"}
-        optimum = cached_optimum(case, options.optimum, options.cache_dir, warm_starts=warm)
-        entry["optimum"] = {**optimum.to_dict(), **_trajectory_measures(case, optimum)}
+        optimum = (optima["optimum"] if optima is not None else
+                   cached_optimum(case, options.optimum, options.cache_dir, warm_starts=warm))
+        floor = cost_floor(case.inertia, case.duration)
+        entry["optimum"] = {**optimum.to_dict(), **_trajectory_measures(case, optimum),
+                            "J_floor": floor}
         certified = optimum.status == "certified"
         for name, sim in sims.items():
             law_entry = entry["laws"][name]
-            law_entry["gap"] = _gap(sim.J_M, optimum.J) if certified else None
-            law_entry["gap_matched"] = None
+            law_entry["gap"], law_entry["excess"] = (
+                _gap(sim.J_M, optimum.J, floor) if certified else (None, None))
+            law_entry["gap_matched"] = law_entry["excess_matched"] = None
             if sim.status != "ok" or not options.matched_gap:
                 continue
             # the optimum to the terminal state this law reached, warm-started from its own path
-            match = cached_optimum(case, options.optimum, options.cache_dir,
-                                   warm_starts={name: sim.history},
-                                   terminal=(sim.q_T, sim.w_T))
+            match = (optima["matched"].get(name) if optima is not None else None) or \
+                cached_optimum(case, options.optimum, options.cache_dir,
+                               warm_starts={name: sim.history}, terminal=(sim.q_T, sim.w_T))
             matched[name] = match
             law_entry["optimum_matched"] = {
                 k: match.to_dict().get(k) for k in ("status", "message", "J", "rel_error")
             }
             if match.status == "certified":
-                law_entry["gap_matched"] = _gap(sim.J_M, match.J)
+                law_entry["gap_matched"], law_entry["excess_matched"] = _gap(sim.J_M, match.J,
+                                                                             floor)
     if options.curvature_audit:
         entry["curvature_audit"] = _curvature_audit(case)
     entry["seconds"] = time.perf_counter() - started

@@ -61,7 +61,7 @@ def test_rate_and_acceleration_match_rotation_matrix_derivatives(angle):
 
 
 def test_paper_eq4_coefficient_is_wrong_and_ours_is_right():
-    """NOTES section 3: Eq 4's (u x phi_dot) coefficient is off by 1/phi."""
+    """docs/errata.md: Eq 4's (u x phi_dot) coefficient is off by 1/phi."""
     rng = np.random.default_rng(4)
     phi0 = _random_vector(rng, 1.3)
     pd, pdd = rng.normal(size=3) * 0.2, rng.normal(size=3) * 0.1

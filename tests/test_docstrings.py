@@ -29,15 +29,6 @@ import pytest
 
 import solvers
 
-# TEMPORARY, for the merge: the optimum engineer is writing these modules' docstrings on
-# another branch. Delete this set once that branch is merged (the test then covers them).
-PENDING_OTHER_BRANCH = {
-    "solvers.optimal_control.optimum",
-    "solvers.optimal_control.transcription_lgr",
-    "solvers.optimal_control.transcription_hs",
-    "solvers.optimal_control.convex",
-    "solvers.optimal_control.optimum_sensitivity",
-}
 
 _UNDERLINE = re.compile(r"\s*-{3,}\s*")
 _ENTRY = re.compile(r"^(\*{0,2}[A-Za-z_][A-Za-z0-9_]*(?:\s*,\s*\*{0,2}[A-Za-z_][A-Za-z0-9_]*)*)"
@@ -168,8 +159,6 @@ def _check_class(qual, cls):
 def all_problems():
     found = []
     for module in _public_modules():
-        if module.__name__ in PENDING_OTHER_BRANCH:
-            continue
         for name, obj in _public_objects(module):
             qual = f"{module.__name__}.{name}"
             if inspect.isclass(obj):
@@ -185,10 +174,12 @@ def test_public_solvers_api_has_numpydoc_sections():
     assert not found, "\n".join(found)
 
 
-def test_the_exclusion_set_names_real_modules():
-    """The temporary exclusion must not hide a module that does not exist (a typo)."""
+def test_every_layer_is_covered():
+    """The check walks every layer of solvers/ (a package it skipped would pass silently)."""
     names = {m.__name__ for m in _public_modules()}
-    assert PENDING_OTHER_BRANCH <= names
+    for layer in ("core", "laws", "simulators", "optimal_control"):
+        assert any(n.startswith(f"solvers.{layer}.") or n == f"solvers.{layer}" for n in names)
+    assert "solvers.optimal_control.optimum" in names
 
 
 # ------------------------------------------------------------------------------------------

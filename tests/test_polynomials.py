@@ -35,7 +35,7 @@ def test_lagrange_hat_basis_and_derivatives_match_sympy():
 
 
 def test_eq20_as_printed_is_wrong():
-    """NOTES section 3: p0''(t) = 2(3t - 2T)/(T dt (T + dt)), the paper prints 3t - T."""
+    """docs/errata.md: p0''(t) = 2(3t - 2T)/(T dt (T + dt)), the paper prints 3t - T."""
     printed = 2 * (3 * TIMES - T) / (T * DT * (T + DT))
     ours = lagrange_basis(TIMES, T, DT)[2][1]
     ref = np.broadcast_to(_sympy_lagrange()[2](TIMES, T, DT)[1], TIMES.shape)
@@ -66,7 +66,7 @@ def test_tilde_form_equals_hat_combinations_eqs_30_to_33():
 
 
 def test_eq44_as_printed_is_wrong():
-    """NOTES section 3: r~T' = -lam(1 + 2 tau - 2 tau lam - 3 tau^2 lam)/((1+lam)(1+2lam))."""
+    """docs/errata.md: r~T' = -lam(1 + 2 tau - 2 tau lam - 3 tau^2 lam)/((1+lam)(1+2lam))."""
     tau = TIMES / DT
     lam = DT / T
     printed = -lam * (1 + 2 * lam - 2 * tau * lam - 3 * tau**2 * lam) / ((1 + lam) * (1 + 2 * lam))

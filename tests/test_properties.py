@@ -123,7 +123,7 @@ def test_rotvec_from_unnormalised_quat_small_scale():
 
 
 # ---------------------------------------------------------------------------------------------
-# Branch selection along a smooth path (NOTES section 4)
+# Branch selection along a smooth path (docs/interpretation.md)
 # ---------------------------------------------------------------------------------------------
 @settings(max_examples=150, deadline=None)
 @given(q_ref=quaternions(), start=rotvecs(0.9 * PI), velocity=vectors(1.0),

@@ -34,7 +34,7 @@ def test_qT_next_and_wT_are_consistent(paper_cases):
     assert eigen_angle(q_next, case.qT_next) < 1e-10
     back = case.with_sample_period(case.sample_period)
     assert eigen_angle(back.qT_next, case.qT_next) < 1e-10
-    # NOTES section 4: halving dt keeps wT and moves qT_next closer to qT
+    # docs/interpretation.md: halving dt keeps wT and moves qT_next closer to qT
     half = case.with_sample_period(0.5)
     assert np.allclose(half.wT, case.wT)
     assert eigen_angle(half.qT, half.qT_next) < 0.6 * eigen_angle(case.qT, case.qT_next)

@@ -89,7 +89,7 @@ def test_grid_is_a_cartesian_product_keeping_the_target_rate():
     for sc in spec.cases:
         c = sc.case
         assert c.sample_period == sc.params["sample_period"]
-        np.testing.assert_allclose(c.wT, base.wT, rtol=0, atol=1e-15)  # wT kept (NOTES 4)
+        np.testing.assert_allclose(c.wT, base.wT, rtol=0, atol=1e-15)  # wT kept (docs/interpretation.md)
         np.testing.assert_allclose(c.w0, sc.params["w0_scale"] * base.w0, rtol=1e-15)
         a = sc.params["inertia_asymmetry"]
         np.testing.assert_allclose(np.diag(c.inertia), 1000.0 * np.array([1 + a, 1, 1 - a]))

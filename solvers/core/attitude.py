@@ -180,7 +180,7 @@ def quat_normalize(q):
     return q / n
 
 
-def quat_from_rotvec(phi):
+def quat_from_rotvec(phi):  # Eq 2
     """Unit quaternion ``exp(phi) = [u sin(phi/2), cos(phi/2)]`` of a rotation vector (Eq 2).
 
     Parameters
@@ -236,7 +236,7 @@ def nearest_branch(phi, reference):
     The rotation vectors of one attitude are ``phi + 2 pi n u`` for integer ``n`` with
     ``u = phi/|phi|`` (odd ``n`` corresponds to the negated quaternion). This picks the ``n``
     that minimises the Euclidean distance to ``reference``; it is how slewbench keeps a rotation
-    vector continuous from one measurement to the next (NOTES section 4).
+    vector continuous from one measurement to the next (docs/interpretation.md).
 
     Parameters
     ----------
@@ -345,7 +345,7 @@ def rotation_matrix(q):
 
 
 # ---------------------------------------------------------------------------------------------
-# Rotation-vector kinematics (Eqs 3 and 4, the latter corrected: see NOTES section 3)
+# Rotation-vector kinematics (Eqs 3 and 4, the latter corrected: see docs/errata.md)
 # ---------------------------------------------------------------------------------------------
 def skew(v):
     """Cross-product matrix ``[v x]`` so that ``skew(v) @ w == cross(v, w)``.
@@ -408,7 +408,7 @@ def jacobian_right_inverse(phi):
     return np.eye(3) + 0.5 * S + c3[..., None, None] * (S @ S)
 
 
-def rate_from_rotvec(phi, phi_dot):
+def rate_from_rotvec(phi, phi_dot):  # Eq 3
     """Body rate ``omega = f(phi, phi_dot) = J_r(phi) phi_dot`` (Eq 3), body axes.
 
     Parameters
@@ -430,7 +430,7 @@ def rate_from_rotvec(phi, phi_dot):
     return phi_dot - c1[..., None] * pxd + c2[..., None] * np.cross(phi, pxd)
 
 
-def accel_from_rotvec(phi, phi_dot, phi_ddot):
+def accel_from_rotvec(phi, phi_dot, phi_ddot):  # Eq 4 (corrected)
     """Body angular acceleration ``omega_dot = g(phi, phi_dot, phi_ddot)`` (Eq 4, corrected).
 
     Computed as ``J_r phi_ddot + (d/dt J_r) phi_dot``; expanding ``d/dt J_r`` gives
@@ -439,7 +439,7 @@ def accel_from_rotvec(phi, phi_dot, phi_ddot):
                 + d2 (phi.phi_dot) phi x (phi x phi_dot) + c2 phi_dot x (phi x phi_dot)``
 
     with ``d_i = c_i'(|phi|)/|phi|``. The paper's Eq 4 has the coefficient of
-    ``(u x phi_dot)`` wrong by a factor ``1/phi`` (NOTES section 3).
+    ``(u x phi_dot)`` wrong by a factor ``1/phi`` (docs/errata.md).
 
     Parameters
     ----------

@@ -57,7 +57,7 @@ def angular_acceleration(inertia, inertia_inv, bias, omega, torque):
     """
     omega = np.asarray(omega, dtype=float)
     momentum = _matvec(inertia, omega) + bias
-    return _matvec(inertia_inv, torque - np.cross(omega, momentum))
+    return _matvec(inertia_inv, torque - np.cross(omega, momentum))  # Eq 53
 
 
 def torque_for(inertia, bias, omega, omega_dot):
@@ -81,6 +81,7 @@ def torque_for(inertia, bias, omega, omega_dot):
         ``M = I omega_dot + omega x (I omega + h)`` (N m, body axes).
     """
     omega = np.asarray(omega, dtype=float)
+    # Eqs 53, 59
     return _matvec(inertia, omega_dot) + np.cross(omega, _matvec(inertia, omega) + bias)
 
 
@@ -162,7 +163,7 @@ def implied_target_rate(qT, qT_next, inertia, bias, dt):
 
     For a spherical body without bias the rate is constant in body axes and the answer is the
     closed form ``log(qT^-1 qT_next)/dt``; that is also the starting guess of a Gauss-Newton
-    root-find for the general body (NOTES section 4).
+    root-find for the general body (docs/interpretation.md).
 
     Parameters
     ----------

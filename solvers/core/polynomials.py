@@ -8,7 +8,7 @@ Two forms of the 4-point Lagrange basis are provided:
 
 * :func:`lagrange_basis` -- the "hat" form, Eqs 11-22, in absolute time t on the grid
   -dt, 0, T, T + dt. Eq 20 is misprinted in the paper: the correct second derivative of
-  p0 is ``2 (3t - 2T)/(T dt (T + dt))`` (NOTES section 3).
+  p0 is ``2 (3t - 2T)/(T dt (T + dt))`` (docs/errata.md).
 * :func:`lagrange_tilde_basis` -- the "tilde" form, Eqs 30-48 (backward/forward differences as
   pseudo-derivatives). The paper writes it in tau = t/dt and lambda = dt/T; here it is written
   in s = t/T = tau lambda and lambda, which is algebraically identical but stays finite as
@@ -47,22 +47,22 @@ def lagrange_basis(t, T, dt):
     d_minus = dt * (T + dt) * (T + 2 * dt)
     d_0 = T * dt * (T + dt)
     value = np.stack([
-        -t * (t - T) * (t - T - dt) / d_minus,
-        (t - T) * (t - T - dt) * (t + dt) / d_0,
-        -t * (t + dt) * (t - T - dt) / d_0,
-        t * (t - T) * (t + dt) / d_minus,
+        -t * (t - T) * (t - T - dt) / d_minus,  # Eq 11
+        (t - T) * (t - T - dt) * (t + dt) / d_0,  # Eq 12
+        -t * (t + dt) * (t - T - dt) / d_0,  # Eq 13
+        t * (t - T) * (t + dt) / d_minus,  # Eq 14
     ])
     first = np.stack([
-        -(3 * t**2 - 4 * T * t + T**2 - dt * (2 * t - T)) / d_minus,
-        (3 * t**2 + T**2 - dt**2 - T * (4 * t + dt)) / d_0,
-        -(3 * t**2 - T * (2 * t + dt) - dt**2) / d_0,
-        (t * (3 * t + 2 * dt) - T * (2 * t + dt)) / d_minus,
+        -(3 * t**2 - 4 * T * t + T**2 - dt * (2 * t - T)) / d_minus,  # Eq 15
+        (3 * t**2 + T**2 - dt**2 - T * (4 * t + dt)) / d_0,  # Eq 16
+        -(3 * t**2 - T * (2 * t + dt) - dt**2) / d_0,  # Eq 17
+        (t * (3 * t + 2 * dt) - T * (2 * t + dt)) / d_minus,  # Eq 18
     ])
     second = np.stack([
-        -2 * (3 * t - 2 * T - dt) / d_minus,
+        -2 * (3 * t - 2 * T - dt) / d_minus,  # Eq 19
         2 * (3 * t - 2 * T) / d_0,  # Eq 20 corrected (paper: 3t - T)
-        -2 * (3 * t - T) / d_0,
-        2 * (3 * t - T + dt) / d_minus,
+        -2 * (3 * t - T) / d_0,  # Eq 21
+        2 * (3 * t - T + dt) / d_minus,  # Eq 22
     ])
     return value, first, second
 
@@ -92,24 +92,24 @@ def lagrange_tilde_basis(t, T, dt):
     lam = dt / T
     den = (1 + lam) * (1 + 2 * lam)
     value = np.stack([
-        (1 - s) * (1 + lam - s) * (1 + 2 * lam + 2 * s) / den,
-        s * (1 - s) * (1 + lam - s) / den * T,
-        s * (s + lam) * (3 + 2 * lam - 2 * s) / den,
-        -s * (s + lam) * (1 - s) / den * T,
+        (1 - s) * (1 + lam - s) * (1 + 2 * lam + 2 * s) / den,  # Eq 37
+        s * (1 - s) * (1 + lam - s) / den * T,  # Eq 38
+        s * (s + lam) * (3 + 2 * lam - 2 * s) / den,  # Eq 39
+        -s * (s + lam) * (1 - s) / den * T,  # Eq 40
     ])
-    dp = (3 * lam + 6 * s + 2 * lam**2 - 6 * s**2) / den / T
+    dp = (3 * lam + 6 * s + 2 * lam**2 - 6 * s**2) / den / T  # Eqs 41, 43
     first = np.stack([
         -dp,
-        (1 + lam - 4 * s - 2 * s * lam + 3 * s**2) / den,
+        (1 + lam - 4 * s - 2 * s * lam + 3 * s**2) / den,  # Eq 42
         dp,
         -(lam + 2 * s - 2 * s * lam - 3 * s**2) / den,  # Eq 44 corrected
     ])
-    ddp = 6 * (1 - 2 * s) / den / T**2
+    ddp = 6 * (1 - 2 * s) / den / T**2  # Eqs 45, 47
     second = np.stack([
         -ddp,
-        -2 * (2 + lam - 3 * s) / den / T,
+        -2 * (2 + lam - 3 * s) / den / T,  # Eq 46
         ddp,
-        -2 * (1 - lam - 3 * s) / den / T,
+        -2 * (1 - lam - 3 * s) / den / T,  # Eq 48
     ])
     return value, first, second
 

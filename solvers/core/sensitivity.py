@@ -71,9 +71,9 @@ def scaled_sensitivities(lam):
         raise ValueError("lambda = dt / T_k must lie in [0, 1]")
     den = (1 + lam) * (1 + 2 * lam)
     return {
-        "S_r_kk": 2 * np.maximum(np.abs(2 + lam), np.abs(2 - 2 * lam)) / den,
-        "S_p_kN": 3 * np.maximum(1.0, np.abs(1 - 2 * lam)) / den,
-        "S_r_kN": 2 * np.maximum(np.abs(1 - lam), np.abs(1 - 4 * lam)) / den,
+        "S_r_kk": 2 * np.maximum(np.abs(2 + lam), np.abs(2 - 2 * lam)) / den,  # Eq 60
+        "S_p_kN": 3 * np.maximum(1.0, np.abs(1 - 2 * lam)) / den,  # Eq 61
+        "S_r_kN": 2 * np.maximum(np.abs(1 - lam), np.abs(1 - 4 * lam)) / den,  # Eq 62
     }
 
 

@@ -7,9 +7,9 @@ all expressed as rotation vectors in the frame of measurement k, ``q = q_k (x) e
 of Eq 59 along that cubic, with the *desired* rate and acceleration
 ``w_hat = f(phi_hat, phi_hat')``, ``w_hat' = g(phi_hat, phi_hat', phi_hat'')`` (Eqs 3-4); the
 measured rate is never used. At k = 0 the earlier measurement is the attitude the body had
-dt before the start, coasting torque-free from (q0, w0) (NOTES section 4).
+dt before the start, coasting torque-free from (q0, w0) (docs/interpretation.md).
 
-Branch continuity (NOTES section 4): ``phi_{k|N}`` is chosen at each update as the branch
+Branch continuity (docs/interpretation.md): ``phi_{k|N}`` is chosen at each update as the branch
 ``phi + 2 pi n u`` nearest to the previous update's value (principal at k = 0), and
 ``phi_{k|N+1}`` (the target at T + dt) as the branch nearest ``phi_{k|N}``. With the principal
 branch only, the slew reverses when the remaining angle passes 180 degrees.
@@ -58,7 +58,7 @@ def lagrange_plan(q_k, q_prev, qT, qT_next, dt, reference=None):
     phi_minus = relative_rotvec(q_k, q_prev)
     phi_N = relative_rotvec(q_k, qT, reference)
     phi_plus = relative_rotvec(q_k, qT_next, phi_N)
-    return -phi_minus / dt, phi_N, (phi_plus - phi_N) / dt
+    return -phi_minus / dt, phi_N, (phi_plus - phi_N) / dt  # Eqs 28-29
 
 
 def lagrange_command(s, remaining, dt, plan, inertia, bias):
@@ -89,13 +89,14 @@ def lagrange_command(s, remaining, dt, plan, inertia, bias):
     value, first, second = lagrange_tilde_basis(s, remaining, dt)
     # phi_{k|k} = 0, so the p~0 term of Eq 56 vanishes; basis rows are [p~0, r~0, p~T, r~T]
     phi = dphi_k * value[1][..., None] + phi_N * value[2][..., None] + dphi_N * value[3][..., None]
+    # Eq 57 (derivatives on the basis, see docs/errata.md)
     phi_d = dphi_k * first[1][..., None] + phi_N * first[2][..., None] + dphi_N * first[3][..., None]
-    phi_dd = (
+    phi_dd = (  # Eq 58
         dphi_k * second[1][..., None] + phi_N * second[2][..., None] + dphi_N * second[3][..., None]
     )
-    w_hat = rate_from_rotvec(phi, phi_d)
-    w_hat_dot = accel_from_rotvec(phi, phi_d, phi_dd)
-    return torque_for(inertia, bias, w_hat, w_hat_dot), w_hat, w_hat_dot, phi
+    w_hat = rate_from_rotvec(phi, phi_d)  # Eq 3
+    w_hat_dot = accel_from_rotvec(phi, phi_d, phi_dd)  # Eq 4 (corrected)
+    return torque_for(inertia, bias, w_hat, w_hat_dot), w_hat, w_hat_dot, phi  # Eq 59
 
 
 class LagrangeLaw(SlewLaw):

@@ -13,7 +13,7 @@ exactly.
 
 Eq 1 is singular at t = T. The feedback runs to ``T - eps`` (``terminal_margin``); there the last
 osculating cubic is frozen and followed open loop to T, with the feedforward torque of its
-desired rate and acceleration (NOTES section 4). The resulting terminal error is reported by
+desired rate and acceleration (docs/interpretation.md). The resulting terminal error is reported by
 the simulator.
 
 Branch continuity: ``phi_T`` is taken at each sample time ``k dt`` as the branch nearest its
@@ -60,7 +60,7 @@ def osculating_acceleration(phi_T, w, wT, remaining):
     """
     phi_T_dot = rotvec_rate_from_rate(phi_T, wT)
     tau = np.asarray(remaining, dtype=float)[..., None]
-    return 2.0 * (3.0 * phi_T - (2.0 * np.asarray(w) + phi_T_dot) * tau) / tau**2
+    return 2.0 * (3.0 * phi_T - (2.0 * np.asarray(w) + phi_T_dot) * tau) / tau**2  # Eq 1
 
 
 def frozen_cubic_command(s, span, w_s, phi_T, phi_T_dot, inertia, bias):
@@ -139,7 +139,7 @@ class OsculatingLaw(SlewLaw):
             raise LawDiverged(t, "target rotation vector reached 360 deg")
         self._reference = phi_T
         if t >= case.duration - self.terminal_margin - 1e-12:
-            # freeze the osculating cubic from the current state (NOTES section 4)
+            # freeze the osculating cubic from the current state (docs/interpretation.md)
             phi_T_dot = rotvec_rate_from_rate(phi_T, case.wT)
             self._frozen = (float(t), np.asarray(q_measured, dtype=float),
                             (np.asarray(w_measured, dtype=float), phi_T, phi_T_dot))

@@ -1,6 +1,6 @@
 """The certified minimum-torque optimum of a fixed-time slew (CasADi / IPOPT).
 
-Problem (paper Eqs 52, 53; NOTES sections 4, 5)::
+Problem (paper Eqs 52, 53; docs/interpretation.md, docs/analytic-optima.md)::
 
     min J = integral_0^T M.M dt          (no 1/2; N m, s)
     I omega_dot + omega x (I omega + h) = M,    q_dot = 1/2 q (x) [omega, 0]
@@ -15,6 +15,16 @@ Legendre-Gauss-Radau NLP of :mod:`solvers.optimal_control.transcription_lgr` (bu
 from several initial guesses for both target signs, plus optional warm starts from the laws'
 closed-loop trajectories, keeps every distinct local optimum, and certifies the best one by
 
+0. a second-order check on the search mesh (:func:`second_order_check`): the reduced Hessian of
+   the Lagrangian must be positive definite (or positive across a continuous family of equal
+   optima, when the problem has a rotational symmetry, :func:`symmetry_axes`). At a saddle the
+   search restarts along the directions of negative curvature. This matters for rest-to-rest
+   slews about the major axis of flat and near-flat bodies (``I3`` near ``I1 + I2``): every
+   symmetric start stays on the eigen-axis extremal, which is a saddle there, and IPOPT, whose
+   inertia correction keeps regularising the indefinite reduced Hessian, crawls along it and
+   stops with ``Solved_To_Acceptable_Level``. The optimum leaves the eigen-axis: for
+   [10, 20, 30] kg m^2, 150 deg about z in 60 s, J* = 0.30559 against 0.34269 for the
+   eigen-axis cubic (11% less), re-integrated independently;
 1. mesh refinement (N doubled until the estimated relative error of J*, a Richardson
    estimate in the asymptotic regime, is below ``mesh_tol``: :func:`mesh_error_estimate`);
 2. re-integration of the optimal torque polynomial with scipy DOP853 (rtol 1e-12) through
@@ -24,7 +34,17 @@ closed-loop trajectories, keeps every distinct local optimum, and certifies the 
    two meshes with Richardson extrapolation) that must agree with J*.
 
 IPOPT failures are results (``status`` / ``message``), never exceptions, and a start that did
-not converge is never reported as the optimum.
+not converge is never reported as the optimum. Which IPOPT exits are taken to certification is
+:data:`ACCEPTED_EXITS`: the certification checks, not the exit string, decide whether J* is
+trusted, and a failure message gives for every start why its point was rejected.
+
+Relative figures of the certification use :func:`solvers.core.gap.relative_change` with the cost
+floor of :func:`solvers.core.gap.cost_floor`, so an optimum of zero cost (a zero-angle slew) is
+certified without a division by zero.
+
+:func:`solve_optimum_family` solves whole families (sweeps) with the same certification and
+fewer solves: coarse-mesh screening of the starts, nearest-neighbour warm starts, and matched
+re-solves started from the case's own optimum.
 """
 
 from __future__ import annotations
@@ -35,15 +55,28 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..core.attitude import eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
+from ..core.attitude import (eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply,
+                       rotation_matrix, rotvec_from_quat)
 from ..core.case import Case
 from ..core.dynamics import angular_acceleration, quat_derivative, torque_for
+from ..core.gap import cost_floor, relative_change
 from ..core.jsonsafe import json_safe
 from .transcription_hs import get_hs
-from .transcription_lgr import get_lgr, lagrange_basis_matrix, scaled_parameters
+from .transcription_lgr import get_lgr, get_lgr_derivatives, scaled_parameters
 
 __all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "search_and_certify",
-           "initial_guesses", "mesh_error_estimate"]
+           "initial_guesses", "mesh_error_estimate", "second_order_check", "ACCEPTED_EXITS",
+           "SearchPlan", "solve_optimum_family", "symmetry_axes"]
+
+#: IPOPT exits whose point is taken to the certification checks. ``Solved_To_Acceptable_Level``
+#: is IPOPT stopping on its looser ``acceptable_tol`` after several iterations without reaching
+#: ``tol``: the point is primal feasible and nearly stationary, and the certification (second
+#: order check, mesh refinement, re-integration, second transcription) decides whether its J is
+#: trusted. On the flat-body saddle of issue 11 it is exactly this exit that IPOPT reports.
+ACCEPTED_EXITS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+#: A start's point is feasible when its largest constraint violation (scaled NLP) is below this.
+_FEASIBILITY_TOL = 1e-8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +120,12 @@ class OptimumOptions:
     qp_guess : bool
         Add the linearised minimum-torque QP (:func:`solvers.optimal_control.convex.linearised_min_torque`,
         cvxpy) as one more start, named ``"qp"`` (only towards the case's own target).
+    second_order : bool
+        Second-order check of the best search optimum (:func:`second_order_check`, required for
+        ``"certified"``): the reduced Hessian of the Lagrangian must be positive definite; at a
+        saddle the search restarts along the directions of negative curvature.
+    saddle_escapes : int
+        At most this many rounds of restarts from saddles.
 
     Notes
     -----
@@ -112,6 +151,8 @@ class OptimumOptions:
     second_tol: float = 1e-7
     distinct_tol: float = 1e-6
     qp_guess: bool = False
+    second_order: bool = True
+    saddle_escapes: int = 3
 
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -232,12 +273,16 @@ def initial_guesses(case: Case, qT, wT, windings=(-2, -1, 0, 1, 2), n=1001):
     return out
 
 
+# Largest component (scaled variables) of a restart step from a saddle along a direction of
+# negative curvature: large enough to leave the saddle's basin, small against O(1) states.
+_SADDLE_STEP = 0.05
+
 # A change between meshes below this is taken as inside the asymptotic convergence regime, where
 # the Richardson estimate of the finer mesh's error is trusted (see mesh_error_estimate).
 _ASYMPTOTIC_CHANGE = 1e-6
 
 
-def mesh_error_estimate(J_coarse, J_fine, degree, ratio=2):
+def mesh_error_estimate(J_coarse, J_fine, degree, ratio=2, floor=0.0):
     """Estimated relative error of ``J_fine`` after refining the mesh by ``ratio``.
 
     Radau IIA collocation of degree ``d`` converges in the cost like ``h^(2d-1)`` on a smooth
@@ -245,8 +290,28 @@ def mesh_error_estimate(J_coarse, J_fine, degree, ratio=2):
     2^9 = 512). Once the change between meshes is small (< 1e-6 relative, the asymptotic
     regime), the Richardson estimate ``|J_fine - J_coarse|/(ratio^(2d-1) - 1)`` is the error of
     ``J_fine``; before that the raw change is used, which is conservative.
+
+    Parameters
+    ----------
+    J_coarse, J_fine : float
+        Costs on the coarse and the refined mesh (any consistent unit).
+    degree : int
+        Radau points per interval.
+    ratio : int, optional
+        Refinement ratio of the mesh step.
+    floor : float, optional
+        Lower bound of the denominator (:func:`solvers.core.gap.relative_change`): for an optimum of
+        zero cost (a zero-angle slew) the estimate is the absolute change over ``floor``. With
+        ``floor = 0`` and ``J_fine = J_coarse = 0`` the estimate is 0.
+
+    Returns
+    -------
+    float
+        The estimated relative error of ``J_fine``.
     """
-    change = abs(J_fine - J_coarse) / abs(J_fine)
+    if J_fine == J_coarse:
+        return 0.0
+    change = relative_change(J_coarse, J_fine, floor if floor > 0 else 1e-300)
     if change >= _ASYMPTOTIC_CHANGE:
         return change
     return change / (ratio ** (2 * degree - 1) - 1)
@@ -280,6 +345,188 @@ def _trajectory_to_lgr(tr, traj, case):
 # ---------------------------------------------------------------------------------------------
 # One IPOPT solve
 # ---------------------------------------------------------------------------------------------
+def _accepted(r) -> bool:
+    """Whether a solve's point goes on to certification (the same rule for every backend)."""
+    x = r.get("x")
+    return (r.get("status") in ACCEPTED_EXITS and x is not None
+            and bool(np.all(np.isfinite(x))) and np.isfinite(r.get("f", np.nan))
+            and r.get("g_viol", np.inf) < _FEASIBILITY_TOL)
+
+
+def _rejection(r) -> str:
+    """Why a solve's point was not taken (never a success-looking exit on its own)."""
+    status = r.get("status", "unknown")
+    if status in ACCEPTED_EXITS:
+        viol = r.get("g_viol")
+        if r.get("x") is None or not np.all(np.isfinite(r.get("x"))):
+            return f"IPOPT exit {status} but the point is not finite"
+        return (f"IPOPT exit {status} but the constraint violation {viol:.2e} exceeds "
+                f"{_FEASIBILITY_TOL:g}")
+    return f"IPOPT exit {status}"
+
+
+def symmetry_axes(case, qT, wT, tol=1e-9):
+    """Body axes about which the slew problem is invariant (unit vectors, body frame).
+
+    A rotation ``r`` of the body axes about a body axis ``a`` maps solutions to solutions with
+    the same boundary conditions when the inertia is axisymmetric about ``a`` (``I a = lam a``
+    and the other two moments equal), the momentum bias and the rates ``w0``, ``wT`` are along
+    ``a``, and ``q0^-1 qT`` is a rotation about ``a``. Its optima then come in one-parameter
+    families of equal cost (zero curvature along the family).
+
+    Parameters
+    ----------
+    case : Case
+        The slew.
+    qT, wT : array_like
+        Target quaternion ``[x, y, z, w]`` (inertial to body) and body rate (rad/s).
+    tol : float, optional
+        Relative tolerance of the equalities.
+
+    Returns
+    -------
+    list of ndarray
+        The symmetry axes (at most one per distinct principal moment; none for a spherical body
+        at rest with a zero-angle slew, whose optimum is the trivial one).
+    """
+    moments, vectors = np.linalg.eigh(case.inertia)
+    scale = float(np.max(moments))
+    rel = rotvec_from_quat(quat_multiply(quat_conjugate(case.q0), qT))
+    axes = []
+    for k in range(3):
+        others = [moments[j] for j in range(3) if j != k]
+        if abs(others[0] - others[1]) > tol * scale:
+            continue
+        a = vectors[:, k]
+        if all(np.linalg.norm(np.cross(a, v)) <= tol * max(1.0, np.linalg.norm(v))
+               for v in (rel, case.w0, wT, case.momentum_bias)):
+            axes.append(a)
+    return axes[:1] if len(axes) == 3 else axes  # spherical: the slew axis only
+
+
+def _symmetry_generator(tr, x, axis, q0):
+    """Tangent (scaled decision vector) of the family ``q -> L q r``, ``W -> R(r)^T W``,
+    ``U -> R(r)^T U`` with ``r`` a rotation about the body axis ``axis`` and
+    ``L = q0 r^-1 q0^-1`` (which keeps ``q(0) = q0``), by a central difference in the rotation
+    angle."""
+    S, U = tr.unpack(x)
+
+    def moved(eps):
+        r = quat_from_rotvec(eps * np.asarray(axis, float))
+        L = quat_multiply(quat_multiply(q0, quat_conjugate(r)), quat_conjugate(q0))
+        q = quat_multiply(quat_multiply(L, S[0:4].T), r).T
+        R = rotation_matrix(r).T
+        return tr.pack(np.vstack([q, R @ S[4:7]]), R @ U)
+
+    eps = 1e-6
+    return (moved(eps) - moved(-eps)) / (2 * eps)
+
+
+def second_order_check(N, degree, x, p, generators=()):
+    """First- and second-order optimality figures of a point of the scaled LGR NLP.
+
+    The multipliers are the least-squares solution of ``grad f + A^T lam = 0`` (independent of
+    the solver that produced ``x``), ``A`` the Jacobian of the equality constraints (the sign
+    selecting inequality ``scalar part >= 0`` is never active at a solution that reaches the
+    target). The reduced Hessian ``Z^T H Z`` (``Z`` an orthonormal basis of the null space of
+    ``A``, ``H`` the Hessian of ``f + lam.g``) is positive definite at a strict local minimum;
+    a negative eigenvalue means a saddle: a feasible direction along which J decreases to
+    second order.
+
+    Parameters
+    ----------
+    N, degree : int
+        Mesh of the LGR NLP (:func:`solvers.optimal_control.transcription_lgr.get_lgr_derivatives`).
+    x : ndarray
+        Decision vector (scaled variables).
+    p : ndarray
+        NLP parameters (:func:`solvers.optimal_control.transcription_lgr.scaled_parameters`).
+
+    Returns
+    -------
+    dict
+        ``stationarity`` (max-norm of ``grad f + A^T lam``, scaled units), ``min_eig`` and
+        ``max_eig`` of the reduced Hessian, ``negative`` (number of eigenvalues below
+        ``-1e-8 max_eig``), ``directions`` ((n, k) feasible directions of negative curvature,
+        most negative first, for restarts; not JSON), and with ``generators``: ``symmetric``
+        (number of them that are feasible flat directions) and ``min_eig_transverse`` (the
+        smallest eigenvalue on the complement of their span, the curvature that decides
+        certification of a family of optima).
+
+    Other Parameters
+    ----------------
+    generators : sequence of ndarray, optional
+        Tangents of continuous symmetries of the problem (:func:`symmetry_axes`).
+    """
+    from threadpoolctl import threadpool_limits
+
+    # dense products of a few hundred columns: one BLAS thread (on a loaded machine a
+    # multithreaded BLAS is many times slower here, and the sweeps run one process per core)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _second_order_check(N, degree, x, p, generators)
+
+
+def _second_order_check(N, degree, x, p, generators):
+    from scipy.linalg import eigh
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    fun = get_lgr_derivatives(N, degree)
+    m = fun.size1_out(1)
+    grad, A, _ = fun(x, p, np.zeros(m))
+    grad = np.array(grad).ravel()
+    A = csc_matrix(A.sparse())[:-1]  # drop the inactive sign-selecting inequality
+    n_states = 7 * (N * degree + 1)
+    # Rows: initial state and collocation defects (square in the states: the initial value
+    # problem, invertible), then the 6 terminal conditions. Feasible directions: any control
+    # change dU, the states following from the linearised dynamics, projected on the terminal
+    # conditions.
+    A = A.tocsr()
+    dyn, term = A[:n_states], A[n_states:]
+    dyn_S, dyn_U = dyn[:, :n_states].tocsc(), dyn[:, n_states:].toarray()
+    lu = splu(dyn_S)
+    sens = -lu.solve(dyn_U)  # dS/dU, (n_states, n_controls)
+    basis = np.vstack([sens, np.eye(dyn_U.shape[1])])  # directions satisfying the dynamics
+    term_red = term @ basis  # (6, n_controls)
+    _, sv, vt = np.linalg.svd(term_red)
+    rank = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300)))
+    Zu = vt[rank:].T
+    Z = basis @ Zu  # a basis of the null space of A (not orthonormal)
+    # least-squares multipliers from the normal equations (A A^T is sparse and nonsingular)
+    lam = splu(csc_matrix(A @ A.T)).solve(-(A @ grad))
+    residual = grad + A.T @ lam
+    H = fun(x, p, np.concatenate([lam, [0.0]]))[2]
+    H = csc_matrix(H.sparse())
+    # generalised problem with the Gram matrix: the eigenvalues are those of the reduced
+    # Hessian in an orthonormal basis of the null space (Euclidean metric of x)
+    eig, vec = eigh(Z.T @ (H @ Z), Z.T @ Z)
+    scale = max(abs(eig[-1]), 1e-300)
+    negative = int(np.sum(eig < -1e-8 * scale))
+    extra = {}
+    flat = []
+    for gen in generators:
+        gen = np.asarray(gen, float)
+        norm = np.linalg.norm(gen)
+        # a generator that (nearly) vanishes leaves the point fixed: no family through it
+        if (norm <= 1e-6 * max(1.0, np.linalg.norm(x))
+                or np.linalg.norm(A @ gen) > 1e-6 * norm * max(1.0, abs(A).max())):
+            continue
+        if abs(gen @ (H @ gen)) <= 1e-8 * scale * norm**2:
+            flat.append(gen / norm)
+    if generators:
+        # eigenvalues of the reduced Hessian on the complement of the symmetry directions:
+        # project the generators out of the null-space basis (Gram-weighted)
+        Zc = Z
+        if flat:
+            G = np.array(flat).T
+            coef = np.linalg.lstsq(Z, G, rcond=None)[0]  # generators in the basis Z
+            Qc, _ = np.linalg.qr(coef, mode="complete")
+            Zc = Z @ Qc[:, len(flat):]
+        eig_c = eigh(Zc.T @ (H @ Zc), Zc.T @ Zc, eigvals_only=True)
+        extra = {"symmetric": len(flat), "min_eig_transverse": float(eig_c[0])}
+    return {"stationarity": float(np.max(np.abs(residual))), "min_eig": float(eig[0]),
+            "max_eig": float(eig[-1]), "negative": negative, **extra,
+            "directions": Z @ vec[:, :negative]}
 def _solve_nlp(solver, x0, p, lbg, ubg):
     """Run an nlpsol; returns dict(x, f, status, success, iterations, seconds, g_viol)."""
     t0 = time.perf_counter()
@@ -291,9 +538,8 @@ def _solve_nlp(solver, x0, p, lbg, ubg):
         viol = float(np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0))) if g.size else 0.0
         status = str(stats.get("return_status", "unknown"))
         out = dict(x=x, f=float(sol["f"]), status=status,
-                   success=bool(stats.get("success", False)) and status == "Solve_Succeeded"
-                   and np.all(np.isfinite(x)) and viol < 1e-8,
                    iterations=int(stats.get("iter_count", -1)), g_viol=viol)
+        out["success"] = _accepted(out)
     except Exception as exc:  # IPOPT / CasADi evaluation errors are results
         out = dict(x=None, f=float("nan"), status=f"exception: {exc}", success=False,
                    iterations=-1, g_viol=float("nan"))
@@ -319,9 +565,15 @@ def _resimulate(case, tr, x, qT_target, wT_target):
         vals = vals * ic / T**2
         t_a, t_b = k * T / N, (k + 1) * T / N
 
-        def rhs(t, yy, nodes=nodes, vals=vals, t_a=t_a):
+        # monomial coefficients of the interpolating torque polynomial (Vandermonde solve,
+        # exact for d <= 9 nodes in [0, 1]); Horner evaluation per right-hand side call
+        coeffs = np.linalg.solve(np.vander(nodes, increasing=True), vals.T)  # (d, 3)
+
+        def rhs(t, yy, coeffs=coeffs, t_a=t_a):
             s = (t - t_a) * N / T
-            M = vals @ lagrange_basis_matrix(nodes, [s])[0]
+            M = coeffs[-1].copy()
+            for c in coeffs[-2::-1]:
+                M = M * s + c
             q, w = yy[:4], yy[4:7]
             return np.concatenate([quat_derivative(q, w),
                                    angular_acceleration(I, Iinv, h, w, M), [M @ M]])
@@ -340,14 +592,39 @@ def _resimulate(case, tr, x, qT_target, wT_target):
 
 
 def certify_resimulation(case, tr, x, qT, wT, J, options, problems):
-    """Re-integrate the optimal torque (:func:`_resimulate`) and append to ``problems`` every
-    check that fails (J to ``resim_tol``, terminal attitude and rate); returns the figures."""
+    """Re-integrate the optimal torque and append to ``problems`` every check that fails.
+
+    Parameters
+    ----------
+    case : Case
+        The slew (inertia, bias, q0, w0, T).
+    tr : LGRTranscription
+        The mesh of ``x``.
+    x : ndarray
+        Decision vector (scaled variables).
+    qT, wT : ndarray
+        Target the optimum must reach: quaternion ``[x, y, z, w]`` inertial to body, body rate
+        (rad/s).
+    J : float
+        The collocation cost J* (N^2 m^2 s).
+    options : OptimumOptions
+        Tolerances ``resim_tol``, ``terminal_tol_deg``, ``rate_tol_deg_s``.
+    problems : list of str
+        Failed checks are appended here.
+
+    Returns
+    -------
+    dict
+        ``J`` (re-integrated), ``err_T_deg``, ``rate_err_T_deg_s``, ``quat_norm_T`` and
+        ``rel_diff_J`` (:func:`solvers.core.gap.relative_change` with the cost floor, so J* = 0 is
+        no division by zero); empty if the integration failed.
+    """
     try:
         resim = _resimulate(case, tr, x, qT, wT)
     except Exception as exc:  # a failed check is a result
         problems.append(f"re-integration failed: {exc}")
         return {}
-    resim["rel_diff_J"] = abs(resim["J"] - J) / abs(J)
+    resim["rel_diff_J"] = relative_change(resim["J"], J, cost_floor(case.inertia, case.duration))
     if resim["rel_diff_J"] > options.resim_tol:
         problems.append(f"re-integrated J differs by {resim['rel_diff_J']:.2e}")
     if resim["err_T_deg"] > options.terminal_tol_deg:
@@ -371,11 +648,36 @@ def _hermite_simpson(case, tr, x, p, options, backend):
         r = backend.solve_hs(Nh, ph, x0)
         info.append({"N": Nh, "status": r["status"], "iterations": r["iterations"],
                      "seconds": r["seconds"]})
-        if not r["success"]:
+        if not _accepted(r):
+            info[-1]["rejected"] = _rejection(r)
             return None, info
         Js.append(r["f"] * ic**2 / T**3)
         info[-1]["J"] = Js[-1]
     return (16 * Js[1] - Js[0]) / 15.0, info
+
+
+@dataclasses.dataclass
+class SearchPlan:
+    """How :func:`search_and_certify` chooses its starts (the certification never changes).
+
+    Attributes
+    ----------
+    guesses : bool
+        Include the generic guesses of :func:`initial_guesses` (and the QP start).
+    screen_intervals : int or None
+        Solve the trajectory starts first on this coarse LGR mesh and take only the cheapest
+        ``screen_keep`` distinct coarse optima to the search mesh.
+    screen_keep : int
+        Coarse optima kept by the screening.
+    starts : dict
+        Extra starts ``{name: (sign, x0)}``, decision vectors on the search mesh (scaled
+        variables), e.g. a solved neighbour's or the case's own optimum.
+    """
+
+    guesses: bool = True
+    screen_intervals: int | None = None
+    screen_keep: int = 2
+    starts: dict = dataclasses.field(default_factory=dict)
 
 
 class _BuiltOnce:
@@ -421,8 +723,27 @@ def distinct_local_optima(solutions, distinct_tol):
 
 
 def failed_search(records, iterations, seconds, options) -> "OptimumResult":
-    """The result when no start converged (a result, not an exception; J is nan)."""
-    msg = "no start converged: " + "; ".join(f"{r['guess']}: {r['status']}" for r in records)
+    """The result when no start reached a feasible stationary point (J is nan).
+
+    Parameters
+    ----------
+    records : list of dict
+        One per start, with ``guess`` and ``rejected`` (why its point was not taken; an IPOPT
+        exit that looks like success is never given as the reason on its own).
+    iterations : int
+        IPOPT iterations of all starts.
+    seconds : float
+        Wall time of the search.
+    options : OptimumOptions
+        The options of the search.
+
+    Returns
+    -------
+    OptimumResult
+        ``status == "failed"``.
+    """
+    msg = "no start reached a feasible stationary point: " + "; ".join(
+        f"{r['guess']}: {r.get('rejected', r['status'])}" for r in records)
     return OptimumResult("failed", msg, float("nan"), None, 0, iterations, seconds, [], {}, None,
                          options.as_dict(), {}, records, {})
 
@@ -434,7 +755,7 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
     Parameters
     ----------
     case : Case
-        Body and boundary conditions (the optimum uses (qT, wT), NOTES section 4).
+        Body and boundary conditions (the optimum uses (qT, wT), docs/interpretation.md).
     options : OptimumOptions, optional
     warm_starts : dict, optional
         ``{name: {"t": (n,), "q": (n, 4), "w": (n, 3) rad/s, "M": (n, 3) N m}}``, e.g. the
@@ -453,10 +774,26 @@ def solve_optimum(case: Case, options: OptimumOptions | None = None, warm_starts
     return search_and_certify(case, options, warm_starts, terminal, _BuiltOnce(options))
 
 
-def search_and_certify(case, options, warm_starts, terminal, backend) -> OptimumResult:
-    """The global search and certification of :func:`solve_optimum`, with the NLPs built and
-    solved by ``backend`` (``layout(N, solved_once)``, ``solve_lgr(tr, p, x0, kind)``,
-    ``solve_hs(N, p, x0)``): the one place both the solver and its benchmark baseline share."""
+def search_and_certify(case, options, warm_starts, terminal, backend,
+                       plan: "SearchPlan | None" = None) -> OptimumResult:
+    """The global search and certification of :func:`solve_optimum`.
+
+    Parameters
+    ----------
+    case, options, warm_starts, terminal
+        As for :func:`solve_optimum`.
+    backend : object
+        Builds and solves the NLPs: ``layout(N, solved_once)``, ``solve_lgr(tr, p, x0, kind)``,
+        ``solve_hs(N, p, x0)``; the one place both the solver and its benchmark baseline share.
+    plan : SearchPlan, optional
+        How the starts are chosen (the family path of :func:`solve_optimum_family`); by default
+        every start is solved on the search mesh. The certification is the same either way.
+
+    Returns
+    -------
+    OptimumResult
+    """
+    plan = plan or SearchPlan()
     t_start = time.perf_counter()
     qT, wT = (case.qT, case.wT) if terminal is None else terminal
     qT = np.asarray(qT, float) / np.linalg.norm(qT)
@@ -464,14 +801,17 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
     T = case.duration
     ic = float(np.trace(case.inertia) / 3.0)
     Jfac = ic**2 / T**3
+    J_floor = cost_floor(case.inertia, T)
     tr = backend.layout(options.mesh_intervals)
 
     def params(sign):
         return scaled_parameters(case.inertia, case.momentum_bias, T, case.q0, case.w0,
                                  sign * qT, wT)[0]
 
-    guesses = initial_guesses(case, qT, wT, options.windings)
-    if not options.search:
+    guesses = initial_guesses(case, qT, wT, options.windings) if plan.guesses else {}
+    if not plan.guesses:
+        starts = {}
+    elif not options.search:
         # the plain slerp guess towards qT as given: the winding that ends on +qT the short way
         name = "eigen[+0]" if guesses["eigen[+0]"][0] == 1 else "eigen[-1]"
         starts = {f"slerp:{name}": guesses[name]}
@@ -491,19 +831,90 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
         starts[f"warm:{wname}"] = (1 if np.dot(q_end, qT) >= 0 else -1, traj)
 
     records, solutions = [], []
+
+    def search_solve(name, sign, x0):
+        r = backend.solve_lgr(tr, params(sign), x0, "search")
+        converged = _accepted(r)
+        rec = dict(guess=name, sign=int(sign), J=r["f"] * Jfac, status=r["status"],
+                   iterations=r["iterations"], converged=converged, seconds=r["seconds"],
+                   constraint_violation=r.get("g_viol"))
+        if not converged:
+            rec["rejected"] = _rejection(r)
+        records.append(rec)
+        if converged:
+            solutions.append((rec, r["x"]))
+
+    screened = {}
+    if plan.screen_intervals and len(starts) > plan.screen_keep:
+        # screening: every trajectory start on a coarse mesh; the cheapest few go on to the
+        # search mesh from their coarse solutions (the rest are recorded as screened out)
+        trc = backend.layout(plan.screen_intervals)
+        ranked = []
+        for name, (sign, traj) in starts.items():
+            try:
+                xc, _ = _trajectory_to_lgr(trc, traj, case)
+            except Exception:  # noqa: BLE001 - a bad guess is simply not a candidate
+                continue
+            r = backend.solve_lgr(trc, params(sign), xc, "screen")
+            screened[name] = dict(J=r["f"] * Jfac, status=r["status"],
+                                  iterations=r["iterations"])
+            if _accepted(r):
+                ranked.append((r["f"], name, sign, r["x"]))
+        ranked.sort(key=lambda item: item[0])
+        kept = []
+        for f, name, sign, xc in ranked:
+            if any(k[2] == sign and abs(k[0] - f) <= 1e-3 * max(abs(f), 1e-300) for k in kept):
+                continue  # the same coarse optimum as a kept start
+            kept.append((f, name, sign, xc))
+            if len(kept) == plan.screen_keep:
+                break
+        if kept:
+            starts = {}
+            for _, name, sign, xc in kept:
+                S, _ = trc.evaluate(xc, tr.node_times())
+                _, U = trc.evaluate(xc, tr.control_times())
+                starts[f"{name}@N{trc.N}"] = (sign, tr.pack(S, U))
+    for name, (sign, x0) in dict(plan.starts).items():
+        starts[name] = (sign, np.asarray(x0, float))
     for name, (sign, traj) in starts.items():
+        if isinstance(traj, np.ndarray):
+            search_solve(name, sign, traj)
+            continue
         try:
             x0, _ = _trajectory_to_lgr(tr, traj, case)
         except Exception as exc:
-            records.append(dict(guess=name, sign=sign, J=float("nan"), status=f"bad guess: {exc}",
-                                iterations=0, converged=False))
+            records.append(dict(guess=name, sign=sign, J=float("nan"), status="not solved",
+                                iterations=0, converged=False, rejected=f"bad guess: {exc}"))
             continue
-        r = backend.solve_lgr(tr, params(sign), x0, "search")
-        rec = dict(guess=name, sign=int(sign), J=r["f"] * Jfac, status=r["status"],
-                   iterations=r["iterations"], converged=r["success"], seconds=r["seconds"])
-        records.append(rec)
-        if r["success"]:
-            solutions.append((rec, r["x"]))
+        search_solve(name, sign, x0)
+    if screened:
+        records.append(dict(guess="screening", sign=0, J=float("nan"), status="screened",
+                            iterations=int(sum(max(v["iterations"], 0)
+                                               for v in screened.values())),
+                            converged=False, starts=screened,
+                            rejected="coarse-mesh screening of the starts"))
+
+    # second-order check of the best optimum; from a saddle, restart along the directions of
+    # negative curvature (the symmetric starts of a slew about a principal axis all stay in
+    # the invariant eigen-axis subspace, where a saddle looks like a minimum)
+    second = None
+    rounds = 0
+    sym_axes = symmetry_axes(case, qT, wT)
+    while solutions and options.second_order:
+        best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
+        generators = [_symmetry_generator(tr, best_x, a, case.q0) for a in sym_axes]
+        second = second_order_check(tr.N, options.degree, best_x, params(best_rec["sign"]),
+                                    generators)
+        best_rec["second_order"] = {k: v for k, v in second.items() if k != "directions"}
+        if second["negative"] == 0 or rounds >= options.saddle_escapes:
+            break
+        rounds += 1
+        for k in range(min(2, second["negative"])):
+            v = second["directions"][:, k]
+            v = _SADDLE_STEP * v / np.max(np.abs(v))
+            for sgn, label in ((1, "+"), (-1, "-")):
+                search_solve(f"{best_rec['guess']}>escape[{rounds}.{k}{label}]",
+                             best_rec["sign"], best_x + sgn * v)
 
     local = distinct_local_optima(solutions, options.distinct_tol)
     iterations = int(sum(max(r["iterations"], 0) for r in records))
@@ -511,10 +922,35 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
         return failed_search(records, iterations, time.perf_counter() - t_start, options)
 
     best_rec, best_x = min(solutions, key=lambda s: s[0]["J"])
+    search_N, search_x = tr.N, best_x
     sign = best_rec["sign"]
     p = params(sign)
     problems = []
-    cert = {"guess": best_rec["guess"], "meshes": [{"N": tr.N, "J": best_rec["J"]}]}
+    cert = {"guess": best_rec["guess"], "meshes": [{"N": tr.N, "J": best_rec["J"]}],
+            "search_exit": best_rec["status"]}
+    if options.second_order:
+        cert["second_order"] = best_rec.get("second_order")
+        if cert["second_order"] is None:
+            problems.append("second-order check not run on the best optimum")
+        elif cert["second_order"]["negative"] > 0:
+            problems.append(
+                f"saddle point: the reduced Hessian has {cert['second_order']['negative']} "
+                f"negative eigenvalue(s) (smallest {cert['second_order']['min_eig']:.3e}, "
+                f"largest {cert['second_order']['max_eig']:.3e}) and {options.saddle_escapes} "
+                f"rounds of restarts along them found nothing cheaper")
+        elif (cert["second_order"].get("symmetric", 0) > 0
+              and cert["second_order"]["min_eig_transverse"]
+              > 1e-10 * cert["second_order"]["max_eig"]):
+            cert["degenerate_by_symmetry"] = (
+                "the optimum is one of a continuous family of equal cost (rotations about the "
+                "body's symmetry axis); the curvature across the family is positive")
+        elif cert["second_order"]["min_eig"] <= 1e-10 * cert["second_order"]["max_eig"]:
+            problems.append(
+                f"degenerate optimum: the reduced Hessian is singular (smallest eigenvalue "
+                f"{cert['second_order']['min_eig']:.3e}, largest "
+                f"{cert['second_order']['max_eig']:.3e}): J* is a minimum only to first order")
+    else:
+        problems.append("second-order check switched off")
 
     # 1. mesh refinement
     rel_error = None
@@ -528,18 +964,20 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
             iterations += max(r["iterations"], 0)
             cert["meshes"].append({"N": tr2.N, "J": r["f"] * Jfac, "status": r["status"],
                                    "iterations": r["iterations"]})
-            if not r["success"]:
-                problems.append(f"refinement to N={tr2.N} did not converge ({r['status']})")
+            if not _accepted(r):
+                problems.append(f"refinement to N={tr2.N}: {_rejection(r)}")
                 break
             J_new = r["f"] * Jfac
-            rel_error = mesh_error_estimate(J_best, J_new, options.degree)
-            cert["meshes"][-1]["change"] = abs(J_new - J_best) / abs(J_new)
+            rel_error = mesh_error_estimate(J_best, J_new, options.degree, floor=J_floor)
+            cert["meshes"][-1]["change"] = relative_change(J_new, J_best, J_floor)
             tr, best_x, J_best = tr2, r["x"], J_new
             if rel_error < options.mesh_tol:
                 break
-        if rel_error is None or rel_error >= options.mesh_tol:
-            problems.append(f"mesh refinement: estimated relative error {rel_error} >= "
-                            f"{options.mesh_tol}")
+        if rel_error is not None and rel_error >= options.mesh_tol:
+            problems.append(f"mesh refinement: estimated relative error {rel_error:.2e} >= "
+                            f"{options.mesh_tol:g} after {len(cert['meshes']) - 1} refinements")
+        elif rel_error is None and not any("refinement to" in m for m in problems):
+            problems.append("mesh refinement: no refinement was solved")
     else:
         problems.append("mesh refinement switched off")
 
@@ -554,9 +992,10 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
         J2, info = _hermite_simpson(case, tr, best_x, p, options, backend)
         cert["hermite_simpson"] = info
         if J2 is None:
-            problems.append("Hermite-Simpson transcription did not converge")
+            problems.append("Hermite-Simpson transcription: "
+                            + (info[-1].get("rejected", "not solved") if info else "not solved"))
         else:
-            cert["second_rel_diff"] = abs(J2 - J_best) / abs(J_best)
+            cert["second_rel_diff"] = relative_change(J2, J_best, J_floor)
             if cert["second_rel_diff"] > options.second_tol:
                 problems.append(f"Hermite-Simpson J differs by {cert['second_rel_diff']:.2e}")
     else:
@@ -570,6 +1009,117 @@ def search_and_certify(case, options, warm_starts, terminal, backend) -> Optimum
 
     status = "certified" if not problems else "unconverged"
     message = "all certification checks passed" if not problems else "; ".join(problems)
-    return OptimumResult(status, message, float(J_best), rel_error, int(sign), iterations,
-                         time.perf_counter() - t_start, local, resim, J2, options.as_dict(),
-                         traj, records, cert)
+    result = OptimumResult(status, message, float(J_best), rel_error, int(sign), iterations,
+                           time.perf_counter() - t_start, local, resim, J2, options.as_dict(),
+                           traj, records, cert)
+    result.search_solution = {"N": search_N, "x": search_x, "sign": int(sign), "q0": case.q0}
+    return result
+
+
+# ---------------------------------------------------------------------------------------------
+# Families of cases
+# ---------------------------------------------------------------------------------------------
+def _family_features(case):
+    """Scaled description of a case for the nearest-neighbour warm start: the problem depends
+    on q0 and qT only through q0^-1 qT, and on I, T through In, W0 = T w0, WT = T wT."""
+    ic = float(np.trace(case.inertia) / 3.0)
+    rel = rotvec_from_quat(quat_multiply(quat_conjugate(case.q0), case.qT))
+    return np.concatenate([np.diag(case.inertia) / ic, rel, case.w0 * case.duration,
+                           case.wT * case.duration])
+
+
+def _moved_solution(tr, solution, case, qT):
+    """A neighbour's search solution as a start for ``case``: its attitudes rotated (left, in
+    the inertial frame) so that they start at ``case.q0``; rates and torques (body frame,
+    scaled) unchanged. Returns ``(sign, x0)`` with the sign of ``qT`` it ends nearest."""
+    S, U = tr.unpack(solution["x"])
+    L = quat_multiply(case.q0, quat_conjugate(solution["q0"]))
+    q = quat_multiply(L, S[0:4].T)
+    sign = 1 if np.dot(q[-1], qT) >= 0 else -1
+    return sign, tr.pack(np.vstack([q.T, S[4:7]]), U)
+
+
+# Solved search solutions of this process, for neighbour warm starts across calls (a sweep's
+# worker solves one task after another): bounded, newest last.
+_NEIGHBOURS: list = []
+_MAX_NEIGHBOURS = 512
+
+
+def solve_optimum_family(cases, options: OptimumOptions | None = None, warm_starts=None,
+                         matched=None, screen_intervals=8, screen_keep=2, neighbours=None):
+    """Certified optima of a family of cases, and of each law's matched terminal state, fast.
+
+    Every result is certified exactly as by :func:`solve_optimum` (second-order check, mesh
+    refinement, re-integration, Hermite-Simpson); only the choice of starts differs:
+
+    * the case's own optimum: the generic guesses and the laws' trajectories are screened on a
+      coarse LGR mesh (``screen_intervals``) and only the ``screen_keep`` cheapest distinct
+      coarse optima, plus the solution of the nearest already solved case of the family (in the
+      scaled parameters In, q0^-1 qT, T w0, T wT), are solved on the search mesh;
+    * a law's matched optimum (the terminal state the law reached): started from the case's
+      own optimum and from the law's trajectory only (no generic guesses).
+
+    The NLPs are built once per process (:func:`solvers.optimal_control.transcription_lgr.get_lgr`) and reused
+    for every case.
+
+    Parameters
+    ----------
+    cases : sequence of Case
+        The family.
+    options : OptimumOptions, optional
+        As for :func:`solve_optimum`.
+    warm_starts : sequence of dict, optional
+        Per case, ``{name: {"t", "q", "w", "M"}}`` trajectories (e.g. the laws' histories).
+    matched : sequence of dict, optional
+        Per case, ``{law: (q_T, w_T, trajectory)}``: the terminal state (quaternion ``[x, y, z,
+        w]`` inertial to body, body rate rad/s) a law reached and its trajectory.
+    screen_intervals : int, optional
+        Coarse mesh of the screening (``None``: no screening).
+    screen_keep : int, optional
+        Coarse optima taken to the search mesh.
+    neighbours : list, optional
+        Store of solved cases ``[(features, search solution)]`` searched for the nearest
+        neighbour and appended to; by default the process-wide store, so that successive calls
+        in one worker (one per task of a sweep) warm-start from each other.
+
+    Returns
+    -------
+    list of dict
+        Per case ``{"optimum": OptimumResult, "matched": {law: OptimumResult}}``.
+    """
+    options = options or OptimumOptions()
+    backend = _BuiltOnce(options)
+    tr = backend.layout(options.mesh_intervals)
+    solved = _NEIGHBOURS if neighbours is None else neighbours  # (features, search solution)
+    out = []
+    for i, case in enumerate(cases):
+        warm = (warm_starts[i] if warm_starts is not None else None) or {}
+        qT = np.asarray(case.qT, float) / np.linalg.norm(case.qT)
+        extra = {}
+        usable = [(f, sol) for f, sol in solved
+                  if sol["N"] == tr.N and sol["x"].size == tr.n_state_nodes * 7 + tr.n_controls * 3]
+        if usable:
+            feats = _family_features(case)
+            j = int(np.argmin([np.linalg.norm(f - feats) for f, _ in usable]))
+            extra["neighbour"] = _moved_solution(tr, usable[j][1], case, qT)
+        plan = SearchPlan(guesses=True, screen_intervals=screen_intervals,
+                          screen_keep=screen_keep, starts=extra)
+        own = search_and_certify(case, options, warm, None, backend, plan)
+        own_solution = getattr(own, "search_solution", None)
+        if own.status == "certified" and own_solution is not None:
+            solved.append((_family_features(case), own_solution))
+            if neighbours is None and len(solved) > _MAX_NEIGHBOURS:
+                del solved[0]
+        results = {"optimum": own, "matched": {}}
+        for law, (q_T, w_T, traj) in ((matched[i] if matched is not None else None)
+                                      or {}).items():
+            starts = {}
+            if own_solution is not None:
+                qTl = np.asarray(q_T, float) / np.linalg.norm(q_T)
+                sign = 1 if np.dot(own_solution["sign"] * qT, qTl) >= 0 else -1
+                starts["own optimum"] = (sign, own_solution["x"])
+            mplan = SearchPlan(guesses=own_solution is None, starts=starts)
+            results["matched"][law] = search_and_certify(case, options, {law: traj},
+                                                         (q_T, w_T), backend, mplan)
+        out.append(results)
+    return out

@@ -67,7 +67,7 @@ def _build(N: int, ipopt_options: dict) -> HSTranscription:
     segment = ca.Function("hs_segment", [sa, sm, sb, ua, um, ub, ps], [
         ca.vertcat(sm - 0.5 * (sa + sb) - h / 8.0 * (Fa - Fb),
                    sb - sa - h / 6.0 * (Fa + 4 * Fm + Fb)),
-        h / 6.0 * (ca.dot(ua, ua) + 4 * ca.dot(um, um) + ca.dot(ub, ub)),
+        h / 6.0 * (ca.dot(ua, ua) + 4 * ca.dot(um, um) + ca.dot(ub, ub)),  # Eq 52
     ])
 
     x = ca.MX.sym("x", 10 * n)

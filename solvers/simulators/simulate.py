@@ -8,7 +8,7 @@ integrated as extra states, so they are as accurate as the trajectory (the defau
 give J_M to better than 1e-9 relative; tests/test_simulate.py shows it by tightening them).
 
 After T the body coasts torque-free for one sample period and the attitude at T + dt is
-compared with ``qT_next`` (NOTES section 4).
+compared with ``qT_next`` (docs/interpretation.md).
 
 Measurements: a law sees ``q_meas = q (x) exp(n)`` with ``n ~ N(0, sigma^2 I3)`` per axis when
 ``noise_arcsec = sigma > 0`` (a star tracker's attitude noise, seeded by ``seed``); the rate
@@ -193,6 +193,7 @@ def _rhs_factory(case, law, counter):
         torque, _, _ = law.command(t, q, w)
         w_dot = angular_acceleration(inertia, inertia_inv, bias, w, torque)
         return np.concatenate([
+            # Eq 52 (J_M), Eq 64 (Jr)
             quat_derivative(q, w), w_dot, [torque @ torque, np.sqrt(w_dot @ w_dot)]
         ])
 
