@@ -151,8 +151,10 @@ def run_study(base, param, values, options, draws=5, progress=None):
                 options.simulation, seed=seed,
                 noise_arcsec=value if param == "noise_arcsec" else options.simulation.noise_arcsec)
             run_opts = dataclasses.replace(options, simulation=sim_opts)
-            outcome = _run_with_shared(case, run_opts, shared) if shared is not None else \
-                run_case(case, run_opts)
+            # dt and noise do not change the optimal problem: one optimum serves every value
+            # (the matched optima are still solved per law by run_case).
+            outcome = run_case(case, run_opts, optima=None if shared is None else
+                               {"optimum": shared, "matched": {}})
             entry = outcome["entry"]
             if "optimum" in entry:
                 optimum_J = entry["optimum"].get("J")
@@ -174,29 +176,6 @@ def run_study(base, param, values, options, draws=5, progress=None):
             "param": param, "param_label": PARAMS[param], "values": [float(v) for v in values],
             "draws": draws if param == "noise_arcsec" else 1,
             "options": options.as_dict(), "rows": rows}
-
-
-def _run_with_shared(case, options, optimum):
-    """run_case with the given optimum (dt and noise do not change the optimal problem)."""
-    from .optimum_cache import cached_optimum
-    from .run import _gap, run_case
-
-    outcome = run_case(case, dataclasses.replace(options, optimum=None))
-    entry = outcome["entry"]
-    entry["optimum"] = {"J": optimum.J, "status": optimum.status}
-    certified = optimum.status == "certified"
-    for name, sim in outcome["laws"].items():
-        m = entry["laws"][name]
-        m["gap"] = _gap(sim.J_M, optimum.J) if certified else None
-        m["gap_matched"] = None
-        if sim.status != "ok" or not options.matched_gap:
-            continue
-        match = cached_optimum(case, options.optimum, options.cache_dir,
-                               warm_starts={name: sim.history}, terminal=(sim.q_T, sim.w_T))
-        if match.status == "certified":
-            m["gap_matched"] = _gap(sim.J_M, match.J)
-    outcome["optimum"] = optimum
-    return outcome
 
 
 _COLS = (("value", "{:g}"), ("law", "{}"), ("status", "{}"), ("J_M", "{:.6g}"),

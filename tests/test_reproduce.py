@@ -11,6 +11,7 @@ import csv
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from benchmark.cli import main
@@ -137,3 +138,25 @@ def test_noise_study_monte_carlo(paper_cases):
     rows = {r["value"]: r for r in study["rows"]}
     assert rows[0.0]["draws"] == 3 and rows[0.0]["J_M_std"] <= 1e-12 * rows[0.0]["J_M"]
     assert rows[10.0]["J_M_std"] > 0 and rows[10.0]["err_T_next_deg_std"] > 0
+
+
+def test_dt_study_with_the_optimum_gives_gaps_against_the_analytic_optimum(paper_cases):
+    """A dt study shares one optimum across dt values; its gaps are run_case's.
+
+    Reference: spherical body rest to rest, J* = 12 I^2 Phi^2 / T^3 (analytic).
+    """
+    from benchmark.run import RunOptions
+    from benchmark.sensitivity import run_study
+    from solvers.core.case import Case
+    from solvers.optimal_control.optimum import OptimumOptions
+
+    inertia, phi, T = 2.0, np.radians(40.0), 8.0
+    base = Case.build("sphere", [inertia] * 3, T, 1.0, [0, 0, 0, 1], [0, 0, 0],
+                      [0, 0, np.sin(phi / 2), np.cos(phi / 2)], wT=[0, 0, 0])
+    opts = RunOptions(laws=("osculating",), matched_gap=False, curvature_audit=False,
+                      optimum=OptimumOptions(search=False, mesh_intervals=8, hs_intervals=40))
+    study = run_study(base, "dt", [1.0, 0.5], opts)
+    J_star = 12 * inertia**2 * phi**2 / T**3
+    for row in study["rows"]:
+        assert row["J_opt"] == pytest.approx(J_star, rel=1e-9)
+        assert row["gap"] == pytest.approx((row["J_M"] - J_star) / J_star, rel=1e-9, abs=1e-12)
