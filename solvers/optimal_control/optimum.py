@@ -155,11 +155,26 @@ class OptimumOptions:
     saddle_escapes: int = 3
 
     def as_dict(self) -> dict:
+        """The options as a plain dict (recorded in :attr:`OptimumResult.options`).
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` for every field, ``windings`` as a list (JSON-safe).
+        """
         d = dataclasses.asdict(self)
         d["windings"] = list(self.windings)
         return d
 
     def ipopt_options(self) -> dict:
+        """The IPOPT options of every NLP these options build (part of the NLP cache key).
+
+        Returns
+        -------
+        dict
+            ``print_level`` 0, ``sb`` "yes", ``tol`` = ``ipopt_tol``, ``max_iter``,
+            ``max_wall_time`` = ``max_solve_seconds`` (s) and ``linear_solver`` "mumps".
+        """
         return {
             "print_level": 0,
             "sb": "yes",
@@ -180,6 +195,61 @@ class OptimumResult:
     ``+qT`` (the target as given) and -1 for ``-qT``. ``trajectory`` holds the collocation
     polynomials on a dense grid: ``t`` (s), ``q`` (n, 4) normalised, ``w`` (n, 3) rad/s body,
     ``M`` (n, 3) N m body.
+
+    Attributes
+    ----------
+    status : str
+        ``"certified"``, ``"unconverged"`` or ``"failed"``.
+    message : str
+        ``"all certification checks passed"``, else every failed or skipped check (joined by
+        ``"; "``); for ``"failed"``, why each start's point was rejected.
+    J : float
+        The collocation cost J* (N^2 m^2 s) of the best optimum on the finest mesh whose
+        solve was accepted; nan when ``"failed"``.
+    rel_error : float or None
+        Estimated relative mesh error of ``J`` (:func:`mesh_error_estimate`); None when no
+        refinement was accepted (or refinement is switched off).
+    sign : int
+        +1 if the optimum ends on ``+qT``, -1 for ``-qT``; 0 when ``"failed"``.
+    iterations : int
+        IPOPT iterations of the search (every start, the screening and the saddle escapes) and
+        of the mesh refinement (the Hermite-Simpson solves are counted in ``certification``).
+    solve_seconds : float
+        Wall time of the whole search and certification (s).
+    local_optima : list of dict
+        The distinct local optima found (:func:`distinct_local_optima`), cheapest first.
+    resim : dict
+        The re-integration check (:func:`certify_resimulation`): ``J``, ``err_T_deg``,
+        ``rate_err_T_deg_s``, ``quat_norm_T``, ``rel_diff_J``; empty if it failed or no
+        start converged.
+    second_transcription_J : float or None
+        The Richardson-extrapolated Hermite-Simpson J (N^2 m^2 s); None when switched off,
+        when a Hermite-Simpson solve was rejected or when no start converged.
+    options : dict
+        :meth:`OptimumOptions.as_dict` of the options used.
+    trajectory : dict
+        ``t`` (n,) s, ``q`` (n, 4) ``[x, y, z, w]`` inertial to body, normalised, ``w`` (n, 3)
+        rad/s body axes, ``M`` (n, 3) N m body axes: the collocation polynomials of the
+        optimum on the final mesh, ``n = 10 N d + 1`` uniform times; empty when ``"failed"``.
+    starts : list of dict
+        One record per start on the search mesh (``guess``, ``sign``, ``J`` in N^2 m^2 s,
+        ``status``, ``iterations``, ``converged``, ``seconds``, ``constraint_violation``,
+        ``rejected`` when its point was not taken, ``second_order`` on the checked best
+        one; a guess that could not be put on the mesh has status ``"not solved"``), plus
+        one ``"screening"`` record when the starts were screened on a coarse mesh.
+    certification : dict
+        Details of the checks that were run: ``guess`` (the start of the best optimum),
+        ``meshes`` (N and J of the search mesh and of each refinement), ``search_exit``,
+        ``second_order``, ``collocation_quat_norm_T``, ``hermite_simpson`` (per mesh),
+        ``second_rel_diff`` and, for a family of equal optima, ``degenerate_by_symmetry``;
+        empty when ``"failed"``.
+
+    Notes
+    -----
+    A result of :func:`search_and_certify` that found an optimum also carries
+    ``search_solution`` (not a field, not in :meth:`to_dict`): the search mesh ``N``, the
+    decision vector ``x`` of the best optimum on it (scaled variables), its ``sign`` and the
+    case's ``q0``, used as a warm start by :func:`solve_optimum_family`.
     """
 
     status: str
@@ -198,7 +268,14 @@ class OptimumResult:
     certification: dict = dataclasses.field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """JSON-safe content, without the trajectory."""
+        """JSON-safe content, without the trajectory.
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` for every field except ``trajectory``, each value passed
+            through :func:`solvers.core.jsonsafe.json_safe`.
+        """
         out = {}
         for f in dataclasses.fields(self):
             if f.name == "trajectory":
@@ -230,6 +307,33 @@ def initial_guesses(case: Case, qT, wT, windings=(-2, -1, 0, 1, 2), n=1001):
       corrected by a smoothstep rotation onto ``+qT`` / ``-qT``.
 
     ``sign`` is relative to ``qT`` as given.
+
+    The torque of every guess is that of Euler's equation
+    (:func:`solvers.core.dynamics.torque_for`, momentum bias included) for its rate and the
+    rate's numerical derivative. The eigen-axis guesses are exact kinematically; the coast
+    guesses' rates are approximate (blended rate plus the correction's rate, exact when the two
+    are aligned). They are starts, not solutions.
+
+    Parameters
+    ----------
+    case : Case
+        Body, ``q0``, ``w0`` and ``duration`` T of the slew.
+    qT : array_like, shape (4,)
+        Target attitude ``[x, y, z, w]`` (unit, inertial to body); the reference of ``sign``.
+    wT : array_like, shape (3,)
+        Target body rate (rad/s, body axes).
+    windings : sequence of int, optional
+        The windings ``m`` of the eigen-axis guesses.
+    n : int, optional
+        Samples of each guess, uniform on [0, T].
+
+    Returns
+    -------
+    dict
+        ``{name: (sign, trajectory)}`` with names ``"eigen[+0]"``, ``"eigen[-1]"``, ... (one
+        per winding) and ``"coast+"``, ``"coast-"``; ``sign`` is +1 or -1; ``trajectory`` is
+        ``{"t": (n,) s, "q": (n, 4) [x, y, z, w] inertial to body, "w": (n, 3) rad/s body,
+        "M": (n, 3) N m body}``.
     """
     T = case.duration
     t = np.linspace(0.0, T, n)
@@ -441,6 +545,9 @@ def second_order_check(N, degree, x, p, generators=()):
         Decision vector (scaled variables).
     p : ndarray
         NLP parameters (:func:`solvers.optimal_control.transcription_lgr.scaled_parameters`).
+    generators : sequence of ndarray, optional
+        Tangents of continuous symmetries of the problem (:func:`symmetry_axes`), decision
+        vectors of the same size as ``x``.
 
     Returns
     -------
@@ -452,11 +559,6 @@ def second_order_check(N, degree, x, p, generators=()):
         (number of them that are feasible flat directions) and ``min_eig_transverse`` (the
         smallest eigenvalue on the complement of their span, the curvature that decides
         certification of a family of optima).
-
-    Other Parameters
-    ----------------
-    generators : sequence of ndarray, optional
-        Tangents of continuous symmetries of the problem (:func:`symmetry_axes`).
     """
     from threadpoolctl import threadpool_limits
 
@@ -709,6 +811,21 @@ def distinct_local_optima(solutions, distinct_tol):
 
     Two starts reached the same optimum when they end on the same target sign and their costs
     agree to ``distinct_tol`` relative; the later ones are listed in its ``also_from``.
+
+    Parameters
+    ----------
+    solutions : sequence of (dict, ndarray)
+        Converged starts: a start record (``guess``, ``sign``, ``J`` in N^2 m^2 s,
+        ``status``, ``iterations``) and its decision vector (not used here).
+    distinct_tol : float
+        Relative tolerance on J (relative to the cheaper optimum's ``|J|``).
+
+    Returns
+    -------
+    list of dict
+        One per distinct optimum, ascending in J: ``J``, ``sign``, ``guess``, ``status`` and
+        ``iterations`` of its cheapest start, and ``also_from`` (the names of the other starts
+        that reached it).
     """
     local = []
     for rec, _ in sorted(solutions, key=lambda s: s[0]["J"]):

@@ -123,7 +123,43 @@ def _solve(tr, x0, p):
 
 def resolve_J(case, optimum, name=None, eps=0.0, x0=None):
     """J* re-solved (warm start) with parameter ``name`` moved by ``eps``: the local optimum
-    function J*(theta) whose derivative :func:`optimum_sensitivity` returns."""
+    function J*(theta) whose derivative :func:`optimum_sensitivity` returns.
+
+    The re-solve uses the LGR NLP on the last mesh listed in the optimum's certification
+    (``certification["meshes"]``; the search mesh of its options if there is none), the
+    optimum's degree and IPOPT options and its target sign (the same local problem), with the
+    case's own target (qT, wT).
+
+    Parameters
+    ----------
+    case : Case
+        The slew whose optimum ``optimum`` is.
+    optimum : OptimumResult or CachedOptimum
+        The solved optimum of ``case``: its options, certification meshes, sign and (unless
+        ``x0`` is given) trajectory, the warm start.
+    name : str or None, optional
+        One of :data:`PARAMETERS` (see the module docstring); None re-solves the unperturbed
+        case.
+    eps : float, optional
+        The change of ``name``, in its unit: kg m^2 (``inertia``), s (``duration``), rad/s
+        (``w0``, ``wT``), rad (``q0_rot``, ``qT_rot``, body-frame rotations), N m s
+        (``bias``). Ignored when ``name`` is None.
+    x0 : ndarray, optional
+        Initial decision vector on that mesh (scaled variables); by default the optimum's
+        trajectory interpolated onto it.
+
+    Returns
+    -------
+    float
+        The re-solved J* (N^2 m^2 s).
+
+    Raises
+    ------
+    RuntimeError
+        If IPOPT does not report success.
+    ValueError
+        If ``name`` is not one of :data:`PARAMETERS`.
+    """
     tr, xw, sign = _setup(case, optimum)
     phys = _physical(case, sign)
     if name is not None:
@@ -179,6 +215,22 @@ def optimum_sensitivity(case, optimum, parameters=PARAMETERS):
 
 
 def format_markdown(sens) -> str:
+    """A Markdown table of a sensitivity result.
+
+    Parameters
+    ----------
+    sens : dict
+        As returned by :func:`optimum_sensitivity` (``case``, ``J``, ``N``, ``degree``,
+        ``status``, ``gradient``, ``elasticity``).
+
+    Returns
+    -------
+    str
+        A caption line (case, J* in N^2 m^2 s, mesh, solver status), a blank line and a table
+        with one row per parameter: dJ*/dtheta (units of the module docstring: J* per unit of
+        theta) and the elasticity ``(theta / J*) dJ*/dtheta``, ``-`` where there is none
+        (theta = 0, or a rotation parameter). No trailing newline.
+    """
     lines = [f"dJ*/dtheta for `{sens['case']}` (J* = {sens['J']:.8g} N^2 m^2 s, LGR mesh "
              f"N = {sens['N']}, degree {sens['degree']}; {sens['status']})", "",
              "| parameter theta | dJ*/dtheta | elasticity (theta/J*) dJ*/dtheta |",

@@ -24,7 +24,29 @@ __all__ = ["HSTranscription", "get_hs"]
 @dataclasses.dataclass
 class HSTranscription:
     """Built Hermite-Simpson NLP. Decision vector: states (7, 2N+1) then controls (3, 2N+1),
-    column-major, at scaled times ``tau_i = i / (2N)`` (even i: nodes, odd i: midpoints)."""
+    column-major, at scaled times ``tau_i = i / (2N)`` (even i: nodes, odd i: midpoints).
+
+    The state rows are the quaternion ``[x, y, z, w]`` (inertial to body, norm not
+    constrained) and the scaled body rate ``W = T omega`` (rad, body axes); the controls are
+    the scaled torque ``U = M T^2 / I_c`` (body axes), as in
+    :mod:`solvers.optimal_control.transcription_lgr`. Built and cached by :func:`get_hs`.
+
+    Attributes
+    ----------
+    N : int
+        Mesh segments (uniform, each of length ``1 / N`` in scaled time).
+    solver : casadi.Function
+        The IPOPT ``nlpsol``: inputs ``x0`` (decision vector), ``p``, ``lbg``, ``ubg``, where
+        ``p`` (35,) is the parameter vector of
+        :func:`solvers.optimal_control.transcription_lgr.scaled_parameters` followed by the
+        inverse scaled inertia ``(I / I_c)^-1`` (9); output ``f`` is the Simpson quadrature
+        of the scaled cost ``integral_0^1 U.U dtau``.
+    lbg, ubg : ndarray, shape (14 N + 14,)
+        Bounds of the constraints: initial state (7), the Hermite interpolation and Simpson
+        defects of each segment (14 per segment), vector part of ``qT_s^-1 (x) q(1)`` (3),
+        terminal rate (3), all equalities (zero bounds), then the sign-selecting scalar part
+        of ``qT_s^-1 (x) q(1)`` in ``[0, inf)``.
+    """
 
     N: int
     solver: ca.Function
@@ -32,13 +54,51 @@ class HSTranscription:
     ubg: np.ndarray
 
     def times(self) -> np.ndarray:
+        """Scaled times of the state and control columns.
+
+        Returns
+        -------
+        ndarray, shape (2 N + 1,)
+            ``tau_i = i / (2N)`` in [0, 1] (even ``i``: segment ends, odd ``i``: midpoints).
+        """
         return np.linspace(0.0, 1.0, 2 * self.N + 1)
 
     def pack(self, S, U) -> np.ndarray:
+        """Decision vector from states and controls (the inverse of :meth:`unpack`).
+
+        Parameters
+        ----------
+        S : array_like, shape (7, 2 N + 1)
+            States at :meth:`times`: quaternion ``[x, y, z, w]`` (inertial to body) and
+            ``W = T omega`` (rad, body axes).
+        U : array_like, shape (3, 2 N + 1)
+            Scaled torque ``U = M T^2 / I_c`` (body axes) at :meth:`times`.
+
+        Returns
+        -------
+        ndarray, shape (20 N + 10,)
+            ``S`` then ``U``, each flattened column-major.
+        """
         return np.concatenate([np.asarray(S, float).ravel(order="F"),
                                np.asarray(U, float).ravel(order="F")])
 
     def unpack(self, x):
+        """States and controls of a decision vector (the inverse of :meth:`pack`).
+
+        The returned arrays may share memory with ``x``.
+
+        Parameters
+        ----------
+        x : array_like, shape (20 N + 10,)
+            Decision vector (scaled variables).
+
+        Returns
+        -------
+        S : ndarray, shape (7, 2 N + 1)
+            States at :meth:`times` (quaternion, then ``W = T omega``).
+        U : ndarray, shape (3, 2 N + 1)
+            Scaled torque at :meth:`times`.
+        """
         n = 2 * self.N + 1
         x = np.asarray(x, dtype=float).ravel()
         return x[: 7 * n].reshape((7, n), order="F"), x[7 * n:].reshape((3, n), order="F")
@@ -94,7 +154,25 @@ _CACHE: dict = {}
 
 
 def get_hs(N: int, ipopt_options: dict) -> HSTranscription:
-    """Hermite-Simpson NLP for ``(N, ipopt_options)``, built once and cached in-process."""
+    """Hermite-Simpson NLP for ``(N, ipopt_options)``, built once and cached in-process.
+
+    The cache is keyed by ``N`` and the (hashable) IPOPT options and holds only compiled NLP
+    structure, never case data; the case enters each solve through the parameters ``p``.
+
+    Parameters
+    ----------
+    N : int
+        Mesh segments.
+    ipopt_options : dict
+        IPOPT options baked into the solver (e.g.
+        :meth:`solvers.optimal_control.optimum.OptimumOptions.ipopt_options`); the values must
+        be hashable.
+
+    Returns
+    -------
+    HSTranscription
+        The cached transcription, shared by every caller with the same key (do not modify it).
+    """
     key = (int(N), tuple(sorted(ipopt_options.items())))
     if key not in _CACHE:
         _CACHE[key] = _build(int(N), ipopt_options)

@@ -49,7 +49,23 @@ __all__ = ["LGRTranscription", "get_lgr", "get_lgr_derivatives", "lagrange_basis
 
 
 def lagrange_basis_matrix(nodes, x):
-    """Matrix ``L[i, j] = l_j(x_i)`` of the Lagrange basis on ``nodes`` evaluated at ``x``."""
+    """Matrix ``L[i, j] = l_j(x_i)`` of the Lagrange basis on ``nodes`` evaluated at ``x``.
+
+    ``l_j`` is the polynomial of degree ``m - 1`` that is 1 at ``nodes[j]`` and 0 at the other
+    nodes, so ``values @ L.T`` interpolates ``values`` (one column per node) at ``x``.
+
+    Parameters
+    ----------
+    nodes : array_like, shape (m,)
+        Distinct interpolation nodes.
+    x : float or array_like, shape (n,)
+        Evaluation points (any unit, the same as ``nodes``).
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        ``L[i, j] = l_j(x_i)``; ``n = 1`` for a scalar ``x``.
+    """
     nodes = np.asarray(nodes, dtype=float)
     x = np.atleast_1d(np.asarray(x, dtype=float))
     L = np.ones((x.size, nodes.size))
@@ -61,7 +77,35 @@ def lagrange_basis_matrix(nodes, x):
 
 
 def scaled_parameters(inertia, bias, duration, q0, w0, qT_signed, wT):
-    """Parameter vector ``p`` of the scaled NLP (see module docstring) and the scale ``I_c``."""
+    """Parameter vector ``p`` of the scaled NLP (see module docstring) and the scale ``I_c``.
+
+    Parameters
+    ----------
+    inertia : array_like, shape (3, 3)
+        Inertia ``I`` (kg m^2, body axes).
+    bias : array_like, shape (3,)
+        Momentum bias ``h`` (N m s, body axes).
+    duration : float
+        Slew time T (s).
+    q0 : array_like, shape (4,)
+        Initial attitude ``[x, y, z, w]``, inertial to body (used as given, not normalised).
+    w0 : array_like, shape (3,)
+        Initial body rate (rad/s, body axes).
+    qT_signed : array_like, shape (4,)
+        Target attitude ``[x, y, z, w]``, inertial to body, with the sign the NLP must reach
+        (``+qT`` or ``-qT``: the two signs are distinct local problems).
+    wT : array_like, shape (3,)
+        Target body rate (rad/s, body axes).
+
+    Returns
+    -------
+    p : ndarray, shape (26,)
+        ``[In (9, row-major), Hn (3), q0 (4), W0 (3), qT_signed (4), WT (3)]`` with
+        ``In = I / I_c``, ``Hn = h T / I_c``, ``W0 = T w0``, ``WT = T wT`` (non-dimensional).
+    ic : float
+        The inertia scale ``I_c = trace(I) / 3`` (kg m^2); ``J = I_c^2 / T^3 f`` for the
+        scaled cost ``f``.
+    """
     inertia = np.asarray(inertia, dtype=float)
     ic = float(np.trace(inertia) / 3.0)
     T = float(duration)
@@ -93,7 +137,34 @@ class LGRTranscription:
 
     Decision vector layout: states ``S`` (7, N d + 1) column-major (state node ``k d + j`` is
     interval ``k``, point ``j`` in 0..d), then controls ``U`` (3, N d) (interval ``k``,
-    collocation point ``r`` in 1..d at column ``k d + r - 1``).
+    collocation point ``r`` in 1..d at column ``k d + r - 1``). The rows of ``S`` are the
+    quaternion ``[x, y, z, w]`` (inertial to body, norm not constrained) and the scaled body
+    rate ``W = T omega`` (rad, body axes); ``U = M T^2 / I_c`` is the scaled torque (body axes).
+    All of it is in the non-dimensional variables of the module docstring.
+
+    Built and cached by :func:`get_lgr`; not meant to be constructed directly.
+
+    Attributes
+    ----------
+    N : int
+        Mesh intervals (uniform, each of length ``1 / N`` in scaled time).
+    degree : int
+        Radau IIA collocation points per interval, ``d``.
+    solver : casadi.Function
+        The IPOPT ``nlpsol``: inputs ``x0`` (decision vector), ``p`` (the 26 parameters of
+        :func:`scaled_parameters`), ``lbg``, ``ubg``; output ``f`` is the scaled cost
+        ``integral_0^1 U.U dtau``.
+    tau_colloc : ndarray, shape (d,)
+        Radau IIA points in (0, 1] of the unit interval (the last is 1).
+    quad_weights : ndarray, shape (d,)
+        Radau quadrature weights on ``tau_colloc`` for the unit interval (they sum to 1).
+    lbg, ubg : ndarray, shape (7 N d + 14,)
+        Bounds of the constraints: initial state (7), collocation defects (7 per collocation
+        point), vector part of ``qT_s^-1 (x) q(1)`` (3), terminal rate (3), all equalities
+        (zero bounds), then the sign-selecting scalar part of ``qT_s^-1 (x) q(1)`` in
+        ``[0, inf)``.
+    ipopt_options : dict
+        The IPOPT options the solver was built with.
     """
 
     N: int
@@ -107,28 +178,77 @@ class LGRTranscription:
 
     @property
     def n_state_nodes(self) -> int:
+        """Number of state nodes ``N d + 1`` (columns of ``S``)."""
         return self.N * self.degree + 1
 
     @property
     def n_controls(self) -> int:
+        """Number of control nodes ``N d``, one per collocation point (columns of ``U``)."""
         return self.N * self.degree
 
     def node_times(self) -> np.ndarray:
-        """Scaled times (in [0, 1]) of the state nodes."""
+        """Scaled times (in [0, 1]) of the state nodes.
+
+        Returns
+        -------
+        ndarray, shape (N d + 1,)
+            ``tau = t / T``, ascending: interval ``k`` contributes its start ``k / N`` and its
+            first ``d - 1`` collocation points, and the last node is 1.
+        """
         h = 1.0 / self.N
         pts = np.concatenate([[0.0], self.tau_colloc])
         t = [k * h + h * pts[:-1] for k in range(self.N)]
         return np.concatenate(t + [np.array([1.0])])
 
     def control_times(self) -> np.ndarray:
+        """Scaled times (in (0, 1]) of the controls, i.e. of the collocation points.
+
+        Returns
+        -------
+        ndarray, shape (N d,)
+            ``tau = (k + tau_colloc[r]) / N`` for interval ``k`` and point ``r``, ascending
+            (the columns of ``U``).
+        """
         h = 1.0 / self.N
         return np.concatenate([k * h + h * self.tau_colloc for k in range(self.N)])
 
     def pack(self, S, U) -> np.ndarray:
+        """Decision vector from states and controls (the inverse of :meth:`unpack`).
+
+        Parameters
+        ----------
+        S : array_like, shape (7, N d + 1)
+            States at the nodes of :meth:`node_times`: quaternion ``[x, y, z, w]`` (inertial to
+            body) and scaled body rate ``W = T omega`` (rad, body axes).
+        U : array_like, shape (3, N d)
+            Scaled torque ``U = M T^2 / I_c`` (body axes) at the points of
+            :meth:`control_times`.
+
+        Returns
+        -------
+        ndarray, shape (7 (N d + 1) + 3 N d,)
+            ``S`` then ``U``, each flattened column-major.
+        """
         return np.concatenate([np.asarray(S, float).ravel(order="F"),
                                np.asarray(U, float).ravel(order="F")])
 
     def unpack(self, x):
+        """States and controls of a decision vector (the inverse of :meth:`pack`).
+
+        The returned arrays may share memory with ``x``.
+
+        Parameters
+        ----------
+        x : array_like, shape (7 (N d + 1) + 3 N d,)
+            Decision vector (scaled variables).
+
+        Returns
+        -------
+        S : ndarray, shape (7, N d + 1)
+            States at the nodes of :meth:`node_times` (quaternion, then ``W = T omega``).
+        U : ndarray, shape (3, N d)
+            Scaled torque at the points of :meth:`control_times`.
+        """
         x = np.asarray(x, dtype=float).ravel()
         ns = 7 * self.n_state_nodes
         S = x[:ns].reshape((7, self.n_state_nodes), order="F")
@@ -138,9 +258,23 @@ class LGRTranscription:
     def evaluate(self, x, tau):
         """Collocation polynomials of the solution ``x`` at scaled times ``tau``.
 
-        Returns ``(S, U)``, states (7, n) and controls (3, n); at a mesh point the state is
-        continuous and the control is taken from the interval to the right (the last point
-        from the last interval).
+        At a mesh point the state is continuous and the control is taken from the interval to
+        the right (the last point from the last interval).
+
+        Parameters
+        ----------
+        x : array_like, shape (7 (N d + 1) + 3 N d,)
+            Decision vector (scaled variables).
+        tau : float or array_like, shape (n,)
+            Scaled times ``t / T``; clipped to [0, 1].
+
+        Returns
+        -------
+        S : ndarray, shape (7, n)
+            State polynomials (degree ``d``): quaternion ``[x, y, z, w]`` (not normalised) and
+            ``W = T omega`` (rad, body axes).
+        U : ndarray, shape (3, n)
+            Torque polynomials (degree ``d - 1``), scaled ``U = M T^2 / I_c`` (body axes).
         """
         S, U = self.unpack(x)
         tau = np.clip(np.atleast_1d(np.asarray(tau, dtype=float)), 0.0, 1.0)
@@ -159,21 +293,65 @@ class LGRTranscription:
         return Sout, Uout
 
     def control_polynomial(self, x, interval):
-        """``(nodes, values)`` of the torque polynomial on one interval (scaled units)."""
+        """``(nodes, values)`` of the torque polynomial on one interval (scaled units).
+
+        Parameters
+        ----------
+        x : array_like, shape (7 (N d + 1) + 3 N d,)
+            Decision vector (scaled variables).
+        interval : int
+            Mesh interval ``k`` in 0..N-1.
+
+        Returns
+        -------
+        nodes : ndarray, shape (d,)
+            The Radau points ``tau_colloc`` in the interval's local coordinate
+            ``s = N tau - k`` in (0, 1] (a copy).
+        values : ndarray, shape (3, d)
+            Scaled torque ``U = M T^2 / I_c`` (body axes) at those nodes; the interpolating
+            polynomial of degree ``d - 1`` through them is the interval's torque.
+        """
         _, U = self.unpack(x)
         d = self.degree
         return self.tau_colloc.copy(), U[:, interval * d: interval * d + d]
 
     def scaled_cost(self, x) -> float:
+        """The NLP objective of ``x``: ``integral_0^1 U.U dtau`` by the Radau quadrature.
+
+        Parameters
+        ----------
+        x : array_like, shape (7 (N d + 1) + 3 N d,)
+            Decision vector (scaled variables).
+
+        Returns
+        -------
+        float
+            Non-dimensional cost; ``J = I_c^2 / T^3`` times it (N^2 m^2 s).
+        """
         _, U = self.unpack(x)
         w = np.tile(self.quad_weights, self.N) / self.N
         return float(np.sum(w * np.sum(U * U, axis=0)))
 
 
 def radau_data(d: int):
-    """Radau IIA points ``tau`` (d,), state-derivative matrix ``C`` (d+1, d) with
-    ``C[j, r] = l_j'(tau_r)`` for the Lagrange basis on ``[0, tau...]``, and the quadrature
-    weights ``B`` (d,) on the collocation points, all on the unit interval."""
+    """Radau IIA collocation data of degree ``d`` on the unit interval [0, 1].
+
+    Parameters
+    ----------
+    d : int
+        Number of collocation points (>= 1).
+
+    Returns
+    -------
+    tau : ndarray, shape (d,)
+        Radau IIA points in (0, 1] (``casadi.collocation_points(d, "radau")``; the last is 1).
+    C : ndarray, shape (d + 1, d)
+        State-derivative matrix ``C[j, r] = l_j'(tau_r)`` for the Lagrange basis ``l_j`` on
+        the ``d + 1`` points ``[0, tau...]``.
+    B : ndarray, shape (d,)
+        Quadrature weights on ``tau`` (integrals over [0, 1] of the Lagrange basis on
+        ``tau``), exact for polynomials of degree ``2 d - 2``.
+    """
     tau = np.array(ca.collocation_points(d, "radau"), dtype=float)
     pts = np.concatenate([[0.0], tau])
     C = np.zeros((d + 1, d))
@@ -293,6 +471,24 @@ def get_lgr(N: int, degree: int, ipopt_options: dict, mapped: bool = False) -> L
 
     The cache is an explicit, private dict keyed by the mesh and the (hashable) IPOPT options;
     it holds only compiled NLP structure, never case data.
+
+    Parameters
+    ----------
+    N : int
+        Mesh intervals.
+    degree : int
+        Radau points per interval.
+    ipopt_options : dict
+        IPOPT options baked into the solver (e.g.
+        :meth:`solvers.optimal_control.optimum.OptimumOptions.ipopt_options`); the values must
+        be hashable (they are part of the cache key).
+    mapped : bool, optional
+        Build with the interval function mapped in MX instead of fully expanded SX.
+
+    Returns
+    -------
+    LGRTranscription
+        The cached transcription, shared by every caller with the same key (do not modify it).
     """
     key = (int(N), int(degree), tuple(sorted(ipopt_options.items())), bool(mapped))
     if key not in _CACHE:
