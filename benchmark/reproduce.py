@@ -300,8 +300,11 @@ def _paper_studies(outcomes, convergence, say):
             findings[n] = terminal_findings(o["case"], sim)
             breakdown[n] = torque_breakdown(o["case"], sim.history)
     if "paper-1" in outcomes and "paper-3" in outcomes:
+        case3 = outcomes["paper-3"]["case"]
+        # case 3's body as published (it breaks the triangle inequality; see the errata)
         slow = outcomes["paper-1"]["case"].with_changes(
-            name="paper-1-asymmetric", inertia=outcomes["paper-3"]["case"].inertia)
+            name="paper-1-asymmetric", inertia=case3.inertia,
+            allow_unphysical_inertia=case3.allow_unphysical_inertia)
         sim = simulate_batch([slow], "lagrange", histories=True)[0]
         if sim.status == "ok":
             breakdown["paper-1 with case-3 inertia"] = torque_breakdown(slow, sim.history)

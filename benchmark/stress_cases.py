@@ -19,8 +19,8 @@ For a rest-to-rest slew about a principal axis ``k`` the eigen-axis cubic (smoot
 an extremal of the minimum-torque problem: no gyroscopic torque arises, and its cost is the
 analytic value. It is the optimum of a spherical body. For other bodies it is only an upper
 bound of J*: about the major axis of a flat or near-flat body it is a saddle, and a cheaper
-path leaves the eigen-axis (issue 11: [10, 20, 30] at 150 degrees about z, J* = 0.3056 against
-the eigen-axis 0.3427).
+path leaves the eigen-axis (inertia [10, 20, 30] kg m^2 at 150 degrees about z: J* = 0.3056
+against the eigen-axis 0.3427).
 """
 
 from __future__ import annotations

@@ -72,7 +72,8 @@ __all__ = ["OptimumOptions", "OptimumResult", "solve_optimum", "search_and_certi
 #: is IPOPT stopping on its looser ``acceptable_tol`` after several iterations without reaching
 #: ``tol``: the point is primal feasible and nearly stationary, and the certification (second
 #: order check, mesh refinement, re-integration, second transcription) decides whether its J is
-#: trusted. On the flat-body saddle of issue 11 it is exactly this exit that IPOPT reports.
+#: trusted. On the saddle of a flat body slewing about its major axis (inertia
+#: [10, 20, 30] kg m^2, 150 degrees about z) it is exactly this exit that IPOPT reports.
 ACCEPTED_EXITS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 #: A start's point is feasible when its largest constraint violation (scaled NLP) is below this.
