@@ -341,8 +341,9 @@ def fig10(outcomes):
             # The two agile cases share their boundary data and differ only in the body; the
             # curves look alike, so the panel says by how much they differ.
             other = np.column_stack([np.interp(t, first[0], first[1][:, i]) for i in range(3)])
-            title += (f" (differs from {names[0]} by at most "
-                      f"{np.nanmax(np.abs(err - other)):.2g} deg/s)")
+            after_start = t >= 3 * dt  # the clipped start-up spike would dominate the maximum
+            diff = np.nanmax(np.abs(err - other)[after_start])
+            title += f" (differs from {names[0]} by at most {diff:.2g} deg/s after 3 dt)"
         ax.set_title(title, fontsize=9)
         _paper_clock_axis(ax)
     axes[-1, 0].set_xlabel("slew time [s]")
