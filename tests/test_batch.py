@@ -113,7 +113,7 @@ def test_groups_keep_order_and_noise_matches_reference():
 
 
 def test_unknown_law_lists_valid_names():
-    with pytest.raises(ValueError, match=r"\(valid: lagrange, osculating\)"):
+    with pytest.raises(ValueError, match=r"\(valid: lagrange, osculating, osculating-fd"):
         simulate_batch(random_cases(1, seed=0, duration=5.0), "lagrang")
 
 

@@ -5,7 +5,7 @@ import pytest
 
 from solvers.core.attitude import quat_from_rotvec, relative_rotvec
 from solvers.core.case import Case
-from solvers.laws import LawDiverged, get_law
+from solvers.laws import get_law
 from solvers.laws.lagrange import LagrangeLaw
 from solvers.simulators.simulate import simulate
 
@@ -189,6 +189,7 @@ def test_diverged_is_a_result_not_a_crash():
 def test_lagrange_update_rejects_singular_target():
     case = _rest_to_rest(axis=np.array([0.0, 0.0, 1.0]), angle=np.radians(170))
     law = LagrangeLaw(case)
-    law._reference = np.array([0, 0, 2 * np.pi - 0.01])  # continuity picks 170 + 360 deg
-    with pytest.raises(LawDiverged, match="near 360"):
-        law.update(0.0, np.array([0.0, 0.0, 0.0, 1.0]))
+    law._reference = np.array([[0, 0, 2 * np.pi - 0.01]])  # continuity picks 170 + 360 deg
+    # the contract: update() reports divergence per case (a reason), it does not raise
+    reasons = law.update(0.0, np.array([[0.0, 0.0, 0.0, 1.0]]))
+    assert reasons is not None and len(reasons) == 1 and "near 360" in reasons[0]

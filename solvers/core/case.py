@@ -56,6 +56,7 @@ from .dynamics import implied_target_rate, propagate_torque_free
 
 __all__ = [
     "Case",
+    "CaseBatch",
     "CaseError",
     "canonical_unit_quaternion",
     "principal_moments",
@@ -609,3 +610,68 @@ class Case:
             f"Case({self.name!r}, T={self.duration:g} s, dt={self.sample_period:g} s, "
             f"slew={np.degrees(self.slew_angle):.3f} deg, sha256={self.sha256[:12]})"
         )
+
+
+class CaseBatch:
+    """Cases of one duration and sample period stacked on a leading case axis (n cases).
+
+    What a law is constructed from (a single case is a batch of one). Arrays are read-only
+    views; quaternions ``[x, y, z, w]`` inertial to body, rates in body axes, SI units.
+
+    Parameters
+    ----------
+    cases : Case or sequence of Case
+        The cases; all must share ``duration`` and ``sample_period``.
+
+    Attributes
+    ----------
+    cases : tuple of Case
+    n : int
+        Number of cases.
+    duration, sample_period : float
+        T and dt (s), common to the batch.
+    n_samples : int
+        Measurements N during the slew (T = N dt).
+    inertia, inertia_inv : ndarray, shape (n, 3, 3)
+        Inertia (kg m^2, body axes) and its inverse.
+    momentum_bias : ndarray, shape (n, 3)
+        Momentum bias (N m s, body axes).
+    q0, qT, qT_next : ndarray, shape (n, 4)
+        Initial attitude, target at T and target at T + dt.
+    w0, wT : ndarray, shape (n, 3)
+        Body rates at 0 and T (rad/s).
+    """
+
+    def __init__(self, cases):
+        cases = (cases,) if isinstance(cases, Case) else tuple(cases)
+        if not cases:
+            raise ValueError("a CaseBatch needs at least one case")
+        first = cases[0]
+        for c in cases[1:]:
+            if (c.duration, c.sample_period) != (first.duration, first.sample_period):
+                raise ValueError("the cases of a CaseBatch must share duration and sample "
+                                 f"period: {c.name!r} has ({c.duration}, {c.sample_period}), "
+                                 f"{first.name!r} ({first.duration}, {first.sample_period})")
+        self.cases = cases
+        self.n = len(cases)
+        self.duration = float(first.duration)
+        self.sample_period = float(first.sample_period)
+        self.n_samples = first.n_samples
+
+        def stack(name):
+            arr = np.array([getattr(c, name) for c in cases], dtype=float)
+            arr.setflags(write=False)
+            return arr
+
+        self.inertia = stack("inertia")
+        self.inertia_inv = stack("inertia_inv")
+        self.momentum_bias = stack("momentum_bias")
+        self.q0, self.w0 = stack("q0"), stack("w0")
+        self.qT, self.wT, self.qT_next = stack("qT"), stack("wT"), stack("qT_next")
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __repr__(self) -> str:
+        return (f"CaseBatch(n={self.n}, duration={self.duration}, "
+                f"sample_period={self.sample_period})")

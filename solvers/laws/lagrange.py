@@ -7,9 +7,9 @@ all expressed as rotation vectors in the frame of measurement k, ``q = q_k (x) e
 of Eq 59 along that cubic, with the *desired* rate and acceleration
 ``w_hat = f(phi_hat, phi_hat')``, ``w_hat' = g(phi_hat, phi_hat', phi_hat'')`` (Eqs 3-4); the
 measured rate is never used. At k = 0 the earlier measurement is the attitude the body had
-dt before the start, coasting torque-free from (q0, w0) (NOTES section 4).
+dt before the start, coasting torque-free from (q0, w0).
 
-Branch continuity (NOTES section 4): ``phi_{k|N}`` is chosen at each update as the branch
+Branch continuity: ``phi_{k|N}`` is chosen at each update as the branch
 ``phi + 2 pi n u`` nearest to the previous update's value (principal at k = 0), and
 ``phi_{k|N+1}`` (the target at T + dt) as the branch nearest ``phi_{k|N}``. With the principal
 branch only, the slew reverses when the remaining angle passes 180 degrees.
@@ -25,7 +25,7 @@ import numpy as np
 from ..core.attitude import accel_from_rotvec, rate_from_rotvec, relative_rotvec
 from ..core.dynamics import torque_for
 from ..core.polynomials import lagrange_tilde_basis
-from . import LawDiverged, SlewLaw
+from . import SlewLaw
 
 __all__ = ["LagrangeLaw", "lagrange_plan", "lagrange_command"]
 
@@ -98,57 +98,84 @@ def lagrange_command(s, remaining, dt, plan, inertia, bias):
     return torque_for(inertia, bias, w_hat, w_hat_dot), w_hat, w_hat_dot, phi
 
 
+def _expand(x, extra):
+    """``x`` of shape (n, ...) with ``extra`` axes inserted after the case axis."""
+    return x.reshape(x.shape[:1] + (1,) * extra + x.shape[1:])
+
+
 class LagrangeLaw(SlewLaw):
     """Hybrid closed loop of Eqs 56-59: attitude measurements every dt, feedforward torque.
 
     Parameters
     ----------
-    case : Case
-        The slew. Uses ``qT``, ``qT_next``, ``sample_period``, ``duration``, inertia and bias;
-        never ``w0`` or ``wT``.
-    q_before : array_like, shape (4,), optional
-        The measurement at t = -dt. Default: ``case.q_before`` (torque-free backward coast).
+    cases : CaseBatch, Case or sequence of Case
+        The slews. Uses ``qT``, ``qT_next``, ``sample_period``, ``duration``, inertia and bias;
+        never ``w0`` or ``wT``. The measurement at t = -dt comes from :meth:`start` (the
+        simulators hand over the torque-free backward coast, measured); before it is called,
+        the noise-free coast of each case (``Case.q_before``).
     """
 
     name = "lagrange"
     uses_rate = False
+    prior_samples = 1
 
-    def __init__(self, case, q_before=None):
-        super().__init__(case)
-        self._q_prev = np.asarray(case.q_before if q_before is None else q_before, dtype=float)
+    def __init__(self, cases):
+        super().__init__(cases)
+        self._q_prev = None
         self._reference = None
         self._plan = None
         self._t_k = 0.0
 
     def update_times(self):
-        return np.arange(self.case.n_samples) * self.case.sample_period
+        return np.arange(self.cases.n_samples) * self.cases.sample_period
+
+    def start(self, q_prior):
+        self._q_prev = np.asarray(q_prior, dtype=float)[:, -1]
 
     def update(self, t, q_measured, w_measured=None):
-        case = self.case
-        plan = lagrange_plan(q_measured, self._q_prev, case.qT, case.qT_next,
-                             case.sample_period, self._reference)
-        angle = float(np.linalg.norm(plan[1]))
-        if not np.all(np.isfinite(np.concatenate(plan))):
-            raise LawDiverged(t, "non-finite rotation vector")
-        if angle > DIVERGENCE_ANGLE:
-            raise LawDiverged(
-                t, f"target rotation vector reached {np.degrees(angle):.1f} deg (near 360 deg)"
-            )
+        b = self.cases
+        if self._q_prev is None:  # not started by a simulator: the noise-free coast
+            self._q_prev = np.array([c.q_before for c in b.cases])
+        plan = lagrange_plan(q_measured, self._q_prev, b.qT, b.qT_next, b.sample_period,
+                             self._reference)
+        angle = np.linalg.norm(plan[1], axis=-1)
+        finite = np.all(np.isfinite(np.concatenate(plan, axis=-1)), axis=-1)
+        singular = finite & (angle > DIVERGENCE_ANGLE)
+        reasons = [
+            "" if ok and not sing else
+            ("non-finite rotation vector" if not ok else
+             f"target rotation vector reached {np.degrees(a):.1f} deg (near 360 deg)")
+            for ok, sing, a in zip(finite, singular, angle)
+        ]
+        healthy = (finite & ~singular)[:, None]
+        plan = tuple(np.where(healthy, x, 0.0) for x in plan)  # finite rows for diverged cases
         self._plan = plan
         self._reference = plan[1]
         self._q_prev = np.asarray(q_measured, dtype=float)
         self._t_k = float(t)
+        return reasons if any(reasons) else None
+
+    @property
+    def state_feedback(self):
+        """False: between measurements the torque follows the cubic (time only)."""
+        return False
+
+    def _at(self, s):
+        b = self.cases
+        extra = np.ndim(s)
+        torque, w_hat, w_hat_dot, _ = lagrange_command(
+            np.asarray(s, dtype=float)[None], b.duration - self._t_k, b.sample_period,
+            tuple(_expand(x, extra) for x in self._plan), _expand(b.inertia, extra),
+            _expand(b.momentum_bias, extra))
+        return torque, w_hat, w_hat_dot
 
     def command(self, t, q, w):
-        case = self.case
-        s = np.asarray(t, dtype=float) - self._t_k
-        torque, w_hat, w_hat_dot, _ = lagrange_command(
-            s, case.duration - self._t_k, case.sample_period, self._plan, case.inertia,
-            case.momentum_bias,
-        )
-        return torque, w_hat, w_hat_dot
+        return self._at(float(t) - self._t_k)
+
+    def feedforward(self, times):
+        return self._at(np.asarray(times, dtype=float) - self._t_k)
 
     @property
     def target_rotvec(self):
-        """``phi_{k|N}`` of the latest update (rad, frame of that measurement)."""
+        """``phi_{k|N}`` of the latest update, shape (n, 3) (rad, frame of that measurement)."""
         return self._reference

@@ -13,7 +13,7 @@ exactly.
 
 Eq 1 is singular at t = T. The feedback runs to ``T - eps`` (``terminal_margin``); there the last
 osculating cubic is frozen and followed open loop to T, with the feedforward torque of its
-desired rate and acceleration (NOTES section 4). The resulting terminal error is reported by
+desired rate and acceleration. The resulting terminal error is reported by
 the simulator.
 
 Branch continuity: ``phi_T`` is taken at each sample time ``k dt`` as the branch nearest its
@@ -32,7 +32,7 @@ from ..core.attitude import (
 )
 from ..core.dynamics import torque_for
 from ..core.polynomials import hermite_basis
-from . import LawDiverged, SlewLaw
+from . import SlewLaw, divergence_reasons
 
 __all__ = ["OsculatingLaw", "osculating_acceleration", "frozen_cubic_command"]
 
@@ -102,7 +102,7 @@ class OsculatingLaw(SlewLaw):
 
     Parameters
     ----------
-    case : Case
+    cases : CaseBatch, Case or sequence of Case
         Uses ``qT``, ``wT``, ``duration``, ``sample_period`` (branch bookkeeping only), inertia
         and bias.
     terminal_margin : float, optional
@@ -112,44 +112,74 @@ class OsculatingLaw(SlewLaw):
     name = "osculating"
     uses_rate = True
 
-    def __init__(self, case, terminal_margin=None):
-        super().__init__(case)
+    def __init__(self, cases, terminal_margin=None):
+        super().__init__(cases)
+        b = self.cases
         if terminal_margin is None:
-            terminal_margin = min(case.sample_period, case.duration / 100.0)
-        if not 0 < terminal_margin < case.duration:
+            terminal_margin = min(b.sample_period, b.duration / 100.0)
+        if not 0 < terminal_margin < b.duration:
             raise ValueError(f"terminal_margin must be in (0, T), got {terminal_margin}")
         self.terminal_margin = float(terminal_margin)
         self._reference = None
-        self._frozen = None  # (t_switch, q_switch, plan) once open loop
+        self._frozen = None  # (t_switch, (w_s, phi_T, phi_T_dot)) once open loop
 
     def options(self):
         return {"terminal_margin": self.terminal_margin}
 
+    @property
+    def t_switch(self):
+        """Time (s) from which the last osculating cubic is followed open loop."""
+        return self.cases.duration - self.terminal_margin
+
     def update_times(self):
-        case = self.case
-        t_switch = case.duration - self.terminal_margin
-        times = np.arange(case.n_samples) * case.sample_period
-        times = times[times < t_switch - 1e-12]
-        return np.append(times, t_switch)
+        b = self.cases
+        times = np.arange(b.n_samples) * b.sample_period
+        times = times[times < self.t_switch - 1e-12]
+        return np.append(times, self.t_switch)
 
     def update(self, t, q_measured, w_measured=None):
-        case = self.case
-        phi_T = relative_rotvec(q_measured, case.qT, self._reference)
-        if np.linalg.norm(phi_T) > DIVERGENCE_ANGLE:
-            raise LawDiverged(t, "target rotation vector reached 360 deg")
+        b = self.cases
+        phi_T = relative_rotvec(q_measured, b.qT, self._reference)
+        bad = ~(np.linalg.norm(phi_T, axis=-1) <= DIVERGENCE_ANGLE)
+        phi_T = np.where(bad[:, None], 0.0, phi_T)  # finite rows for diverged cases
         self._reference = phi_T
-        if t >= case.duration - self.terminal_margin - 1e-12:
-            # freeze the osculating cubic from the current state (NOTES section 4)
-            phi_T_dot = rotvec_rate_from_rate(phi_T, case.wT)
-            self._frozen = (float(t), np.asarray(q_measured, dtype=float),
-                            (np.asarray(w_measured, dtype=float), phi_T, phi_T_dot))
+        if t >= self.t_switch - 1e-12:
+            # freeze the osculating cubic from the current state: Eq 1 is singular at T
+            phi_T_dot = rotvec_rate_from_rate(phi_T, b.wT)
+            w_s = np.where(bad[:, None], 0.0, np.asarray(w_measured, dtype=float))
+            self._frozen = (float(t), (w_s, phi_T, phi_T_dot))
+        return divergence_reasons(bad, "target rotation vector reached 360 deg")
+
+    @property
+    def state_feedback(self):
+        """True in the feedback segments, False on the frozen open-loop end."""
+        return self._frozen is None
+
+    def time_scale(self, t_start, t_end):
+        # Eq 1's gains grow like 1/(T - t)^2: resolve the time remaining after the segment.
+        # The frozen cubic's |w_dot| (the integrand of Jr) can pass near zero, a kink that a
+        # fixed step resolves only if it is fine on an absolute (1 s) scale
+        if self._frozen is None:
+            return self.cases.duration - t_end
+        return 1.0
 
     def command(self, t, q, w):
-        case = self.case
-        if self._frozen is None:
-            phi_T = relative_rotvec(q, case.qT, self._reference)
-            w_dot = osculating_acceleration(phi_T, w, case.wT, case.duration - np.asarray(t))
-            return torque_for(case.inertia, case.momentum_bias, w, w_dot), None, None
-        t_switch, _, (w_s, phi_T, phi_T_dot) = self._frozen
-        return frozen_cubic_command(np.asarray(t) - t_switch, case.duration - t_switch, w_s,
-                                    phi_T, phi_T_dot, case.inertia, case.momentum_bias)
+        if self._frozen is not None:
+            return self.feedforward(t)
+        b = self.cases
+        phi_T = relative_rotvec(q, b.qT, self._reference)
+        w_dot = osculating_acceleration(phi_T, w, b.wT, b.duration - float(t))
+        return torque_for(b.inertia, b.momentum_bias, w, w_dot), None, None
+
+    def feedforward(self, times):
+        b = self.cases
+        t_switch, (w_s, phi_T, phi_T_dot) = self._frozen
+        s = np.asarray(times, dtype=float) - t_switch
+        extra = np.ndim(s)
+
+        def expand(x):
+            return x.reshape(x.shape[:1] + (1,) * extra + x.shape[1:])
+
+        return frozen_cubic_command(s[None], b.duration - t_switch, expand(w_s), expand(phi_T),
+                                    expand(phi_T_dot), expand(b.inertia),
+                                    expand(b.momentum_bias))
