@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from solvers.core.case import CaseError
+from solvers.laws import LawSpecError
 
 from .cli_options import HelpFormatter, add_common, run_options
 from .errors import InputError
@@ -90,6 +91,10 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except LawSpecError as exc:
+        # an unknown or broken law that reached the command line without a field to name
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except CaseError as exc:

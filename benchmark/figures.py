@@ -34,6 +34,18 @@ _STYLE = {
 _CASE_LS = {"paper-1": "-", "paper-2": "-", "paper-3": "--"}
 
 
+class _Styles(dict):
+    """A law without a style of its own (a plug-in, osculating-fd) gets a default one."""
+
+    def __missing__(self, name):
+        style = dict(color=f"C{2 + len(self)}", lw=1.2, ls="-.", label=str(name))
+        self[name] = style
+        return style
+
+
+_STYLE = _Styles(_STYLE)
+
+
 def _figure(nrows=1, ncols=1, size=(6.4, 4.0), **kw):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

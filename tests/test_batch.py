@@ -18,7 +18,7 @@ from solvers.simulators.batch import simulate_batch
 from solvers.core.case import Case
 from solvers.simulators.simulate import SimulationOptions, simulate
 
-LAWS = ("lagrange", "osculating")
+LAWS = ("lagrange", "osculating", "osculating-fd")
 J_RTOL = 1e-8
 ANGLE_ATOL_DEG = 1e-8  # terminal errors are differences of small angles: absolute tolerance
 

@@ -33,6 +33,10 @@ Guidance between measurements: the osculating cubic of Eq 1 from ``(q_k, w_hat_k
 the feedforward torque of its desired rate and acceleration (Eq 59) until the next measurement
 (held, like the Lagrange law's cubic). Its initial acceleration is Eq 1's command. The span is
 never shorter than dt, so Eq 1's singularity at T is never reached and no freeze rule is needed.
+The cubic starts from the *estimated* rate: the body keeps the estimate's error (the true rate
+minus ``w_hat_k``) through the segment, so the error of the last estimate, ``O(dt^2)``, is left
+as a terminal error of order ``dt^3 |w'''|`` (e.g. 0.037 deg on a 20 s, 1 rad rest-to-rest
+slew at dt = 1 s; the Lagrange law has the same mechanism).
 
 Branch continuity: the target rotation vector is taken at each update as the branch nearest
 the previous update's value (principal at k = 0), as for the other laws. The estimator uses

@@ -1,0 +1,137 @@
+"""Plug-in laws: found by entry point or ``module:Class`` / ``file.py:Class`` spec, accepted by
+``run`` and sweeps, rejected with one line when unknown or broken.
+
+The example package examples/plugin-law is imported from its source tree (put on ``sys.path``
+and ``PYTHONPATH``), never installed into the shared environment; its entry point is found
+through a ``.dist-info`` written into a temporary directory on ``sys.path``, which is exactly
+what ``pip install`` leaves for importlib.metadata.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import solvers.laws as laws_module
+from benchmark.cli import main
+from benchmark.sweep import LocalExecutor, read_results_csv, run_sweep
+from benchmark.sweep_spec import load_spec
+from solvers.laws import LawSpecError, get_law
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLE_SRC = ROOT / "examples" / "plugin-law" / "src"
+SPEC = "slewbench_example_laws.pd:EigenAxisPD"
+PATH_SPEC = f"{EXAMPLE_SRC / 'slewbench_example_laws' / 'pd.py'}:EigenAxisPD"
+
+
+@pytest.fixture
+def example_on_path(monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLE_SRC))
+    monkeypatch.setenv("PYTHONPATH", f"{EXAMPLE_SRC}:{ROOT}")
+    monkeypatch.setattr(laws_module, "_LOADED", {})
+    return EXAMPLE_SRC
+
+
+def _fake_install(tmp_path, monkeypatch, entry="slewbench_example_laws.pd:EigenAxisPD",
+                  name="eigenaxis-pd"):
+    dist = tmp_path / "slewbench_example_laws-0.1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: slewbench-example-laws\n"
+                                   "Version: 0.1.0\n")
+    (dist / "entry_points.txt").write_text(f"[slewbench.laws]\n{name} = {entry}\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+
+
+def test_module_and_file_specs_give_the_example_class(example_on_path):
+    by_module = get_law(SPEC)
+    by_file = get_law(PATH_SPEC)
+    assert by_module.__name__ == by_file.__name__ == "EigenAxisPD"
+    assert by_module.name == "eigenaxis-pd"
+
+
+def test_entry_point_is_found_lazily_and_listed(example_on_path, tmp_path, monkeypatch):
+    _fake_install(tmp_path, monkeypatch)
+    sys.modules.pop("slewbench_example_laws.pd", None)
+    assert "eigenaxis-pd" in laws_module.available_laws()
+    assert "slewbench_example_laws.pd" not in sys.modules  # listing does not import it
+    assert get_law("eigenaxis-pd").__name__ == "EigenAxisPD"
+
+
+@pytest.mark.parametrize("spec, expected", [
+    ("lagrang", "did you mean 'lagrange'"),
+    ("no_such_module_xyz:Law", "cannot import 'no_such_module_xyz': ModuleNotFoundError"),
+    ("slewbench_example_laws.pd:NoSuchLaw", "has no attribute 'NoSuchLaw'"),
+    ("slewbench_example_laws.pd:np", "is not a subclass of solvers.laws.SlewLaw"),
+    ("missing/file.py:Law", "no such file 'missing/file.py'"),
+])
+def test_bad_specs_are_one_line_errors(example_on_path, spec, expected):
+    with pytest.raises(LawSpecError) as info:
+        get_law(spec)
+    message = str(info.value)
+    assert expected in message and "\n" not in message
+    assert spec in message
+
+
+def test_a_law_missing_a_method_is_named(tmp_path, monkeypatch):
+    monkeypatch.setattr(laws_module, "_LOADED", {})
+    plugin = tmp_path / "half_law.py"
+    plugin.write_text("from solvers.laws import SlewLaw\n\n"
+                      "class HalfLaw(SlewLaw):\n"
+                      "    def update_times(self):\n        return [0.0]\n"
+                      "    def update(self, t, q, w=None):\n        return None\n")
+    with pytest.raises(LawSpecError, match=r"HalfLaw does not implement command\(\)"):
+        get_law(f"{plugin}:HalfLaw")
+
+
+def test_broken_entry_point_and_cli_exit_2(example_on_path, tmp_path, monkeypatch, capsys):
+    _fake_install(tmp_path, monkeypatch, entry="slewbench_example_laws.pd:Gone", name="gone")
+    with pytest.raises(LawSpecError, match="entry point .* failed to load: AttributeError"):
+        get_law("gone")
+    code = main(["run", "spherical-rest", "--no-optimum", "--laws", "lagrange,gone",
+                 "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error: --laws: law 'gone'")
+    assert "Traceback" not in err
+
+
+def test_cli_rejects_a_broken_spec_without_traceback(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "benchmark", "run", "spherical-rest",
+                           "--no-optimum", "--laws", "lagrange,nosuch.mod:Law",
+                           "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT,
+                          timeout=300)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "error: --laws: law 'nosuch.mod:Law': cannot import 'nosuch.mod': "
+        "ModuleNotFoundError: No module named 'nosuch'"]
+
+
+def test_example_runs_through_run_and_a_batched_sweep_with_the_same_J_M(example_on_path,
+                                                                        tmp_path):
+    """`run` uses the adaptive reference simulator, the sweep the batched one: the same law
+    object contract on both paths, J_M to 1e-8 (the batch's documented accuracy)."""
+    laws = f"{SPEC},osculating-fd"
+    code = main(["run", "spherical-rest", "--no-optimum", "--laws", laws,
+                 "--out", str(tmp_path / "run")])
+    assert code == 0
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    run_J = {law: m["J_M"] for law, m in summary["cases"][0]["laws"].items()}
+    assert set(run_J) == {SPEC, "osculating-fd"}
+    spec = tmp_path / "plugin.toml"
+    spec.write_text(f'name = "plugin"\nlaws = ["{SPEC}", "osculating-fd"]\n'
+                    '[options]\noptimum = false\n'
+                    f'[grid]\nbase = "spherical-rest"\n[grid.parameters]\nduration = [60.0]\n')
+    result = run_sweep(load_spec(spec), tmp_path / "sweep", executor=LocalExecutor(1),
+                       progress=False)
+    assert result["complete"] and result["failed"] == 0
+    rows = read_results_csv(tmp_path / "sweep" / "results.csv")
+    assert {r["law"] for r in rows} == set(run_J)
+    for row in rows:
+        assert row["status"] == "ok"
+        assert float(row["J_M"]) == pytest.approx(run_J[row["law"]], rel=1e-8)
+        # the example is a real law: it slews (a rest-to-rest 100 deg turn costs > 0)
+        assert float(row["J_M"]) > 0
