@@ -26,7 +26,12 @@ def default_cache_dir() -> str:
 
 
 def parse_laws(text):
-    """``"lagrange,osculating"`` -> a tuple of registered law names (InputError on ``--laws``)."""
+    """``"lagrange,mypkg.laws:MyLaw"`` -> a tuple of law names or plug-in specs.
+
+    Each item is a built-in name, an installed ``slewbench.laws`` entry point or a
+    ``module:Class`` / ``path/to/file.py:Class`` spec (:func:`solvers.laws.get_law`); an unknown
+    or broken one is an :class:`InputError` on ``--laws`` naming it and what is wrong.
+    """
     from solvers.laws import get_law
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
@@ -43,7 +48,9 @@ def parse_laws(text):
 def add_common(parser):
     """Add the options shared by ``run``, ``reproduce`` and ``sensitivity`` to ``parser``."""
     parser.add_argument("--laws", default="lagrange,osculating",
-                        help="comma-separated laws to run")
+                        help="comma-separated laws to run: built-in (lagrange, osculating, "
+                             "osculating-fd), an installed plug-in's entry-point name, or a "
+                             "plug-in spec module:Class or path/to/file.py:Class")
     parser.add_argument("--no-optimum", action="store_true",
                         help="skip the CasADi/IPOPT optimum and the gaps")
     parser.add_argument("--max-solve-seconds", type=float, default=None,

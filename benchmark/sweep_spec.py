@@ -5,7 +5,8 @@ nothing else; ``[grid]`` and ``[random]`` are mutually exclusive, exactly one is
 
     name = "paper-1-sample-period"   # optional, default the file's stem
     description = "..."              # optional
-    laws = ["lagrange", "osculating"]   # optional, default both
+    laws = ["lagrange", "osculating"]   # optional, default these two; also "osculating-fd",
+                                     # plug-in entry-point names and "module:Class" specs
 
     [options]                        # optional table
     optimum = true                   # solve the certified optimum and the gaps (default true)

@@ -137,3 +137,16 @@ def test_per_case_noise_seeds_give_the_reference_draws():
                        SimulationOptions(noise_arcsec=30.0, seed=seed))
         assert b.J_M == pytest.approx(ref.J_M, rel=1e-8)
     assert len({round(b.J_M, 12) for b in batched}) == 3
+
+
+@pytest.mark.parametrize("order, factor", [(1, np.sqrt(2.0)), (2, np.sqrt(26.0) / 2.0)])
+def test_noise_gain_of_the_estimator_is_as_stated(order, factor):
+    """A body at rest seen through independent attitude noise sigma per axis: the estimate's
+    standard deviation per axis is factor * sigma / dt (derivation in the module docstring),
+    checked by Monte Carlo (20,000 draws: 1 % sampling error on a standard deviation)."""
+    rng = np.random.default_rng(1)
+    sigma, dt, draws = 1e-4, 0.5, 20000
+    noise = Rotation.from_rotvec(rng.normal(0.0, sigma, size=(draws * (order + 1), 3)))
+    q = (Rotation.from_rotvec([0.2, 0.1, -0.4]) * noise).as_quat().reshape(draws, order + 1, 4)
+    estimate = rate_from_attitudes(q, dt, order)
+    assert np.std(estimate, axis=0) == pytest.approx(np.full(3, factor * sigma / dt), rel=0.03)

@@ -135,3 +135,27 @@ def test_example_runs_through_run_and_a_batched_sweep_with_the_same_J_M(example_
         assert float(row["J_M"]) == pytest.approx(run_J[row["law"]], rel=1e-8)
         # the example is a real law: it slews (a rest-to-rest 100 deg turn costs > 0)
         assert float(row["J_M"]) > 0
+
+
+def test_the_simulators_hold_no_law_specific_branch():
+    """The loop and both integrators never compare anything with a law's name: what a law
+    does is decided by the law object (the contract of solvers.laws)."""
+    import ast
+
+    from solvers.laws import LAW_NAMES
+
+    for rel in ("solvers/simulators/batch.py", "solvers/simulators/loop.py",
+                "solvers/simulators/simulate.py"):
+        tree = ast.parse((ROOT / rel).read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Compare):
+                for side in [node.left, *node.comparators]:
+                    assert not (isinstance(side, ast.Constant) and side.value in LAW_NAMES), \
+                        f"{rel}:{node.lineno} compares with a law name"
+            if isinstance(node, ast.ImportFrom) and node.module:
+                # no law module: neither "from ..laws import lagrange" nor "from ..laws.x ..."
+                module = node.module.removeprefix("solvers.")
+                assert not module.startswith("laws."), f"{rel} imports {node.module}"
+                if module == "laws":
+                    assert not {a.name for a in node.names} & {"lagrange", "osculating",
+                                                               "osculating_fd"}, rel

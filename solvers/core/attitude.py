@@ -90,17 +90,31 @@ def _series(coeffs: np.ndarray, p2: np.ndarray) -> np.ndarray:
     return out
 
 
+def _cross(a, b):
+    # np.cross(a, b) on the last axis, the same arithmetic without its axis bookkeeping (which
+    # dominates on the small arrays of one simulation step)
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _coefficients(p: np.ndarray):
     """Return c1, c2, d1, d2 for eigen-angle(s) ``p`` (any shape)."""
     p = np.asarray(p, dtype=float)
     small = p < _SERIES_LIMIT
     p2 = p * p
+    if small.all():  # only the series branch is used: skip the direct one (same values)
+        return (_series(_C1_SERIES, p2), _series(_C2_SERIES, p2), _series(_D1_SERIES, p2),
+                _series(_D2_SERIES, p2))
     ps = np.where(small, 1.0, p)  # safe denominator on the series branch
     with np.errstate(divide="ignore", invalid="ignore"):
         c1_direct = 2.0 * np.sin(ps / 2) ** 2 / ps**2
         c2_direct = (ps - np.sin(ps)) / ps**3
         d1_direct = (np.sin(ps) / ps - 2.0 * c1_direct) / ps**2
         d2_direct = (c1_direct - 3.0 * c2_direct) / ps**2
+    if not small.any():
+        return c1_direct, c2_direct, d1_direct, d2_direct
     c1 = np.where(small, _series(_C1_SERIES, p2), c1_direct)
     c2 = np.where(small, _series(_C2_SERIES, p2), c2_direct)
     d1 = np.where(small, _series(_D1_SERIES, p2), d1_direct)
@@ -139,7 +153,7 @@ def quat_multiply(p, q):
     q = np.asarray(q, dtype=float)
     pv, pw = p[..., :3], p[..., 3:]
     qv, qw = q[..., :3], q[..., 3:]
-    vec = pw * qv + qw * pv + np.cross(pv, qv)
+    vec = pw * qv + qw * pv + _cross(pv, qv)
     sca = pw * qw - np.sum(pv * qv, axis=-1, keepdims=True)
     return np.concatenate([vec, sca], axis=-1)
 
@@ -426,8 +440,8 @@ def rate_from_rotvec(phi, phi_dot):
     phi = np.asarray(phi, dtype=float)
     phi_dot = np.asarray(phi_dot, dtype=float)
     c1, c2, _, _ = _coefficients(np.linalg.norm(phi, axis=-1))
-    pxd = np.cross(phi, phi_dot)
-    return phi_dot - c1[..., None] * pxd + c2[..., None] * np.cross(phi, pxd)
+    pxd = _cross(phi, phi_dot)
+    return phi_dot - c1[..., None] * pxd + c2[..., None] * _cross(phi, pxd)
 
 
 def accel_from_rotvec(phi, phi_dot, phi_ddot):
@@ -460,11 +474,11 @@ def accel_from_rotvec(phi, phi_dot, phi_ddot):
     phi_ddot = np.asarray(phi_ddot, dtype=float)
     c1, c2, d1, d2 = _coefficients(np.linalg.norm(phi, axis=-1))
     c1, c2, d1, d2 = (c[..., None] for c in (c1, c2, d1, d2))
-    pxdd = np.cross(phi, phi_ddot)
-    jr_phi_ddot = phi_ddot - c1 * pxdd + c2 * np.cross(phi, pxdd)
-    pxd = np.cross(phi, phi_dot)
+    pxdd = _cross(phi, phi_ddot)
+    jr_phi_ddot = phi_ddot - c1 * pxdd + c2 * _cross(phi, pxdd)
+    pxd = _cross(phi, phi_dot)
     pd = np.sum(phi * phi_dot, axis=-1, keepdims=True)
-    return jr_phi_ddot - d1 * pd * pxd + d2 * pd * np.cross(phi, pxd) + c2 * np.cross(phi_dot, pxd)
+    return jr_phi_ddot - d1 * pd * pxd + d2 * pd * _cross(phi, pxd) + c2 * _cross(phi_dot, pxd)
 
 
 def rotvec_rate_from_rate(phi, omega):
@@ -485,5 +499,5 @@ def rotvec_rate_from_rate(phi, omega):
     phi = np.asarray(phi, dtype=float)
     omega = np.asarray(omega, dtype=float)
     c3 = _inverse_coefficient(np.linalg.norm(phi, axis=-1))[..., None]
-    pxw = np.cross(phi, omega)
-    return omega + 0.5 * pxw + c3 * np.cross(phi, pxw)
+    pxw = _cross(phi, omega)
+    return omega + 0.5 * pxw + c3 * _cross(phi, pxw)

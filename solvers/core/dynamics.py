@@ -13,7 +13,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
-from .attitude import quat_multiply, quat_normalize, relative_rotvec
+from .attitude import _cross, quat_multiply, quat_normalize, relative_rotvec
 
 __all__ = [
     "angular_acceleration",
@@ -57,7 +57,7 @@ def angular_acceleration(inertia, inertia_inv, bias, omega, torque):
     """
     omega = np.asarray(omega, dtype=float)
     momentum = _matvec(inertia, omega) + bias
-    return _matvec(inertia_inv, torque - np.cross(omega, momentum))
+    return _matvec(inertia_inv, torque - _cross(omega, momentum))
 
 
 def torque_for(inertia, bias, omega, omega_dot):
@@ -81,7 +81,7 @@ def torque_for(inertia, bias, omega, omega_dot):
         ``M = I omega_dot + omega x (I omega + h)`` (N m, body axes).
     """
     omega = np.asarray(omega, dtype=float)
-    return _matvec(inertia, omega_dot) + np.cross(omega, _matvec(inertia, omega) + bias)
+    return _matvec(inertia, omega_dot) + _cross(omega, _matvec(inertia, omega) + bias)
 
 
 def quat_derivative(q, omega):

@@ -23,7 +23,7 @@ Construction
     ``TypeError``. :meth:`SlewLaw.options` returns the options that change the law's output
     (recorded in result files).
 
-Class attributes
+Attributes (class attributes, or set by the constructor; read from the constructed law)
     ``name`` (str), the registry name; ``uses_rate`` (bool), whether :meth:`SlewLaw.update`
     receives the measured body rate (attitude-only laws receive ``None``); ``prior_samples``
     (int), how many attitudes before t = 0 the law needs (``q(-dt)``, ``q(-2 dt)``, ...).

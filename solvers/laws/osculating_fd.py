@@ -19,8 +19,10 @@ at k *is* the body rate):
 The second order is the default: the Lagrange law's cubic through ``q(t_k - dt)`` and ``q(t_k)``
 already knows the rate at t_k to ``O(dt)`` with its curvature from the target end; a peer with a
 half-sample lag would be handicapped by the estimator, not by the guidance. Its price is noise:
-a rate from attitude noise sigma has a standard deviation ``sqrt(17/4) sigma / dt ~ 2.06
-sigma / dt`` per axis (order 1: ``sqrt(2) sigma / dt``). For a rigid body coasting at a constant
+with independent attitude noise sigma per axis on every measurement (the newest one enters
+through the frame, ``(n_{-2} - 4 n_{-1} + 3 n_0) / (2 dt)``), the estimate has a standard
+deviation ``sqrt(26) / 2 sigma / dt ~ 2.55 sigma / dt`` per axis (order 1: ``sqrt(2) sigma /
+dt``). For a rigid body coasting at a constant
 rate (a spherical body, or any body spinning about a principal axis) both estimators are exact,
 whatever dt.
 
@@ -144,6 +146,21 @@ class OsculatingFDLaw(SlewLaw):
         self._t_k = float(t)
         self.rate_estimate = w_hat
         return reasons if any(reasons) else None
+
+    def time_scale(self, t_start, t_end):
+        """The held cubic's span ``T - t_k``: its acceleration and jerk grow as span^-2, span^-3.
+
+        Parameters
+        ----------
+        t_start, t_end : float
+            The segment (s).
+
+        Returns
+        -------
+        float
+            ``T - t_start`` (s).
+        """
+        return self.cases.duration - t_start
 
     @property
     def state_feedback(self):

@@ -149,5 +149,8 @@ def simulate(case, law="lagrange", options: SimulationOptions | None = None, **l
         law = get_law(law)(CaseBatch(case), **law_options)
     if not isinstance(law, SlewLaw):
         raise TypeError(f"law must be a name or a SlewLaw, got {type(law).__name__}")
+    if law.cases.n != 1 or (law.cases.cases[0] is not case
+                            and law.cases.cases[0].sha256 != case.sha256):
+        raise ValueError(f"law {law.name!r} was constructed on other case(s) than {case.name!r}")
     (result,) = run_loop(law.cases, law, AdaptiveIntegrator(options.rtol, options.atol), options)
     return result

@@ -12,8 +12,10 @@ where ``phi_T`` is the target rotation vector relative to the current attitude
 measured body rate. It is a continuous state-feedback law with a rate gyro (``uses_rate``),
 not a near-optimal one: a critically damped loop reaches the target only asymptotically (the
 error left at T is about ``(1 + b) exp(-b)`` of the initial one, ``b = bandwidth``: 0.3 % for
-the default ``b = 8``), and it spends more torque than a planned slew. It is here to show the
-contract, and as a baseline to put in a gap table.
+the default ``b = 8``), and it spends more torque than a planned slew. It regulates to a fixed
+attitude: with a moving target (``wT != 0``) its equilibrium ``w = wT, phi_T = 0`` is not a
+motion, so it trades attitude error against rate error at T (tens of degrees on paper case 1).
+It is here to show the contract, and as a baseline to put in a gap table.
 
 Conventions (slewbench's): quaternions ``[x, y, z, w]`` scalar last, inertial to body; rates,
 accelerations and torques in body axes; SI units. Arrays have a leading case axis of length n.
