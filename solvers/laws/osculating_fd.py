@@ -148,18 +148,8 @@ class OsculatingFDLaw(SlewLaw):
         return reasons if any(reasons) else None
 
     def time_scale(self, t_start, t_end):
-        """The held cubic's span ``T - t_k``: its acceleration and jerk grow as span^-2, span^-3.
-
-        Parameters
-        ----------
-        t_start, t_end : float
-            The segment (s).
-
-        Returns
-        -------
-        float
-            ``T - t_start`` (s).
-        """
+        # the held cubic's acceleration and jerk grow as span^-2 and span^-3 (span = T - t_k):
+        # a fixed step must resolve the span, or its error shows under noisy estimates
         return self.cases.duration - t_start
 
     @property

@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from ..core.attitude import quat_normalize
+from ..core.attitude import _cross, quat_normalize
 from ..core.case import CaseBatch
 from ..laws import get_law
 from .loop import Segment, SimulationOptions, SimulationResult, run_loop
@@ -63,14 +63,6 @@ DEFAULT_TERMINAL_RESOLUTION = 160.0
 # ---------------------------------------------------------------------------------------------
 def _matvec(A, v):
     return np.einsum("...ij,...j->...i", A, v)
-
-
-def _cross(a, b):
-    # same as np.cross(a, b) on the last axis, without its axis bookkeeping (which dominates
-    # on the small (n, 3) arrays of a batch)
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _gyro(inertia, bias, w):
