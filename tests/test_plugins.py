@@ -159,3 +159,19 @@ def test_the_simulators_hold_no_law_specific_branch():
                 if module == "laws":
                     assert not {a.name for a in node.names} & {"lagrange", "osculating",
                                                                "osculating_fd"}, rel
+
+
+def test_example_agrees_between_the_simulators_on_the_agile_paper_case(example_on_path,
+                                                                       paper_cases):
+    """Paper case 2 turns the body through more than 180 deg: the example's command must stay
+    smooth within a segment (branch continued from the measurement) for the adaptive and the
+    fixed-step integrators to agree (measured with the principal branch in command(): they
+    differ by 1e-5 in J_M here, and by up to 4e-5 on random cases)."""
+    from solvers.simulators.batch import simulate_batch
+    from solvers.simulators.simulate import simulate
+
+    case = paper_cases["paper-2"]
+    (batched,) = simulate_batch([case], SPEC)
+    reference = simulate(case, SPEC)
+    assert batched.status == reference.status == "ok"
+    assert batched.J_M == pytest.approx(reference.J_M, rel=1e-8)

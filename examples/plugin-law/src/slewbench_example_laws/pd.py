@@ -8,8 +8,11 @@ target rate, with gains of a critically damped second-order loop of natural freq
     M = I w_dot_cmd + w x (I w + h)
 
 where ``phi_T`` is the target rotation vector relative to the current attitude
-(``qT = q (x) exp(phi_T)``, body axes, principal branch: the short way round) and ``w`` the
-measured body rate. It is a continuous state-feedback law with a rate gyro (``uses_rate``),
+(``qT = q (x) exp(phi_T)``, body axes) and ``w`` the measured body rate. At each measurement
+``phi_T`` is the principal branch (the short way round); within the following sample period it
+is continued as the branch nearest that value, so the command is smooth between measurements
+(the contract asks for it: the simulators integrate each segment as one smooth problem) and
+switches to the short way round only at a measurement. It is a continuous state-feedback law with a rate gyro (``uses_rate``),
 not a near-optimal one: a critically damped loop reaches the target only asymptotically (the
 error left at T is about ``(1 + b) exp(-b)`` of the initial one, ``b = bandwidth``: 0.3 % for
 the default ``b = 8``), and it spends more torque than a planned slew. It regulates to a fixed
@@ -62,9 +65,11 @@ class EigenAxisPD(SlewLaw):
         return np.arange(self.cases.n_samples) * self.cases.sample_period
 
     def update(self, t, q_measured, w_measured=None):
-        # nothing to plan; report cases whose measurement is unusable
+        # the branch of the target rotation vector for this sample period; report cases whose
+        # measurement is unusable
         bad = ~(np.all(np.isfinite(q_measured), axis=-1) & np.all(np.isfinite(w_measured),
                                                                   axis=-1))
+        self._branch = np.where(bad[:, None], 0.0, relative_rotvec(q_measured, self.cases.qT))
         return divergence_reasons(bad, "non-finite measurement")
 
     def time_scale(self, t_start, t_end):
@@ -73,7 +78,7 @@ class EigenAxisPD(SlewLaw):
 
     def command(self, t, q, w):
         b = self.cases
-        phi_T = relative_rotvec(q, b.qT)
+        phi_T = relative_rotvec(q, b.qT, self._branch)
         w_dot = self.omega_n**2 * phi_T - 2.0 * self.omega_n * (w - b.wT)
         inertia_w = np.einsum("nij,nj->ni", b.inertia, w)
         torque = np.einsum("nij,nj->ni", b.inertia, w_dot) + np.cross(w, inertia_w
