@@ -175,3 +175,22 @@ def test_example_agrees_between_the_simulators_on_the_agile_paper_case(example_o
     reference = simulate(case, SPEC)
     assert batched.status == reference.status == "ok"
     assert batched.J_M == pytest.approx(reference.J_M, rel=1e-8)
+
+
+@pytest.mark.slow
+def test_pip_installed_example_is_found_by_its_entry_point(tmp_path):
+    """The real thing: pip builds and installs the example into a temporary target directory
+    (not into the environment), and a fresh interpreter with it on its path finds the law by
+    its entry-point name and runs it."""
+    target = tmp_path / "site"
+    build = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                            "--target", str(target), str(ROOT / "examples" / "plugin-law")],
+                           capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert build.returncode == 0, build.stderr
+    env = {**__import__("os").environ, "PYTHONPATH": f"{target}:{ROOT}"}
+    proc = subprocess.run([sys.executable, "-m", "benchmark", "run", "spherical-rest",
+                           "--no-optimum", "--laws", "eigenaxis-pd", "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["cases"][0]["laws"]["eigenaxis-pd"]["status"] == "ok"
