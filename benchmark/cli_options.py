@@ -11,6 +11,8 @@ import argparse
 import os
 import re
 
+from solvers.laws import DEFAULT_LAWS
+
 from .errors import InputError
 
 __all__ = ["default_cache_dir", "parse_laws", "add_common", "run_options", "HelpFormatter",
@@ -47,7 +49,7 @@ def parse_laws(text):
 
 def add_common(parser):
     """Add the options shared by ``run``, ``reproduce`` and ``sensitivity`` to ``parser``."""
-    parser.add_argument("--laws", default="lagrange,osculating",
+    parser.add_argument("--laws", default=",".join(DEFAULT_LAWS),
                         help="comma-separated laws to run: built-in (lagrange, osculating, "
                              "osculating-fd), an installed plug-in's entry-point name, or a "
                              "plug-in spec module:Class or path/to/file.py:Class")

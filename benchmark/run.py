@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from solvers.core.attitude import eigen_angle
-from solvers.laws import LAW_NAMES, get_law
+from solvers.laws import DEFAULT_LAWS, get_law
 from solvers.simulators.simulate import SimulationOptions, simulate
 
 from .io import provenance, write_csv, write_json
@@ -35,7 +35,7 @@ __all__ = ["RunOptions", "run_case", "run_cases", "write_run", "case_csv_rows"]
 class RunOptions:
     """What to run. ``optimum=None`` skips the optimal solver (``--no-optimum``)."""
 
-    laws: tuple = LAW_NAMES
+    laws: tuple = DEFAULT_LAWS
     simulation: SimulationOptions = SimulationOptions()
     optimum: object | None = None  # solvers.optimal_control.optimum.OptimumOptions
     cache_dir: str | None = None

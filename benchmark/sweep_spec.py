@@ -80,6 +80,7 @@ from pathlib import Path
 import numpy as np
 
 from solvers.core.case import CaseError, asymmetric_inertia
+from solvers.laws import DEFAULT_LAWS
 
 from .casefile import TomlReader, _kind, load_case, read_toml, resolve_case
 from .errors import InputError
@@ -165,7 +166,7 @@ class _SpecReader(TomlReader):
         default_name = Path(self.path).stem if self.path is not None else "sweep"
         name = self.string(data.get("name", default_name), "name")
         description = self.string(data.get("description", ""), "description")
-        laws = self.laws(data.get("laws", ["lagrange", "osculating"]))
+        laws = self.laws(data.get("laws", list(DEFAULT_LAWS)))
         options = self.options(data.get("options", {}), laws)
         has_grid, has_random = "grid" in data, "random" in data
         if has_grid == has_random:

@@ -83,10 +83,12 @@ from ..core.case import CaseBatch
 from ..core.names import unknown_name_message
 
 __all__ = ["SlewLaw", "LawDiverged", "LawSpecError", "get_law", "available_laws",
-           "LAW_NAMES", "ENTRY_POINT_GROUP", "CaseBatch", "divergence_reasons"]
+           "LAW_NAMES", "DEFAULT_LAWS", "ENTRY_POINT_GROUP", "CaseBatch", "divergence_reasons"]
 
 #: The built-in laws.
 LAW_NAMES = ("lagrange", "osculating", "osculating-fd")
+#: The laws a run, a study or a sweep uses when none are named (the paper's two).
+DEFAULT_LAWS = ("lagrange", "osculating")
 #: Entry-point group under which installed packages register laws (``name = "pkg.mod:Class"``).
 ENTRY_POINT_GROUP = "slewbench.laws"
 #: Methods a law must implement (the rest have defaults in :class:`SlewLaw`).
