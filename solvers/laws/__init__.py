@@ -42,8 +42,8 @@ What the simulator calls, in order
        reason for a case whose guidance is undefined from ``t_k`` on (**divergence**: e.g. the
        rotation vector reaching the 2 pi singularity of Eq 3, or non-finite values). The loop
        records such a case as ``status = "diverged"`` at ``t_k`` with that reason, stops
-       integrating it and never puts a NaN in a table; the law must still return finite
-       commands (any values, they are discarded) for diverged rows afterwards. Raising
+       integrating it and never puts a NaN in a table; whatever the law returns for a diverged
+       row afterwards is discarded (its torque is zeroed, its state parked). Raising
        :class:`LawDiverged` diverges every case of the batch.
     4. Within the segment ``[t_k, t_{k+1})``, :meth:`SlewLaw.command` with a float time and the
        true state ``q (n, 4)``, ``w (n, 3)``: it returns ``(torque, w_des, w_dot_des)``, the
