@@ -18,7 +18,7 @@ from solvers.simulators.batch import simulate_batch
 from solvers.core.case import Case
 from solvers.simulators.simulate import SimulationOptions, simulate
 
-LAWS = ("lagrange", "osculating")
+LAWS = ("lagrange", "osculating", "osculating-fd")
 J_RTOL = 1e-8
 ANGLE_ATOL_DEG = 1e-8  # terminal errors are differences of small angles: absolute tolerance
 
@@ -113,7 +113,7 @@ def test_groups_keep_order_and_noise_matches_reference():
 
 
 def test_unknown_law_lists_valid_names():
-    with pytest.raises(ValueError, match=r"\(valid: lagrange, osculating\)"):
+    with pytest.raises(ValueError, match=r"\(valid: lagrange, osculating, osculating-fd"):
         simulate_batch(random_cases(1, seed=0, duration=5.0), "lagrang")
 
 
