@@ -569,7 +569,9 @@ def add_parser(subparsers, add_common=None):
     p = subparsers.add_parser("bench", help="performance benchmark: batched simulator, "
                                             "built-once optimum, scaling, memory",
                               description="Time the batched simulator, the built-once optimum, "
-                                          "the scaling with mesh size, cases and workers, and "
+                                          "the family path of certified optima "
+                                          "(sweep_optimum), the scaling with mesh size, cases "
+                                          "and workers, and "
                                           "the memory of a 1,000-case run. Baseline and "
                                           "candidate run in the same process on the same "
                                           "inputs; each line prints their ratio and their "
