@@ -23,8 +23,11 @@ Parameters (the grid is data, :data:`PARAMS`):
 ``slew_angle``   eigen-angle (deg, in (0, 360)) of q0^-1 qT about the base case's eigen-axis;
                  wT kept.
 ``bias``         momentum-bias magnitude (N m s) along body ``[1, 1, 1]/sqrt(3)``.
-``noise_arcsec`` star-tracker noise, 1 sigma per axis (arcsec): Monte Carlo over ``--draws``
-                 seeded draws (seeds ``seed .. seed + draws - 1``), mean and std of each metric.
+``noise_arcsec`` star-tracker noise, 1 sigma per axis (arcsec): on the command line this is the
+                 noise study of :mod:`benchmark.noise_study` (lagrange, osculating-fd,
+                 osculating; ``--draws`` seeded draws per level as one batch; median and 90th
+                 percentile; ``noise_<case>.{json,csv,md,png}``). :func:`run_study` keeps the
+                 per-case reference path (mean and std over the draws).
 
 The optimum does not depend on dt or on the measurement noise, so for those two parameters it
 is solved once for the base case and reused (only ``gap_matched`` needs a solve per run).
@@ -244,6 +247,18 @@ def _cmd(args):
     if args.draws < 1:
         raise InputError("must be >= 1", field="--draws")
     options = run_options(args)
+    if args.param == "noise_arcsec":
+        # the Monte Carlo of the attitude-only laws: one batch per noise level
+        from .noise_study import noise_markdown, run_noise_study, write_noise_study
+
+        study = run_noise_study(base, values, options, args.draws,
+                                progress=lambda s: print(f"{base.name}: {s} ...",
+                                                         file=sys.stderr, flush=True))
+        path = write_noise_study(study, args.out)
+        print(noise_markdown(study))
+        print("wrote " + ", ".join(str(path.with_suffix(e)) for e in (".json", ".csv", ".md",
+                                                                        ".png")))
+        return 0
     study = run_study(base, args.param, values, options, draws=args.draws,
                       progress=lambda s: print(f"{base.name}: {s} ...", file=sys.stderr,
                                                flush=True))
