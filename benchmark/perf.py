@@ -26,6 +26,13 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
     per-case :func:`solvers.optimal_control.optimum.solve_optimum` against
     :func:`solvers.optimal_control.optimum.solve_optimum_family` in one run. Target: >= 4x, every J* equal to
     1e-9, every status certified.
+``noise_study``
+    The noise study (:mod:`benchmark.noise_study`, no optimum) on paper case 1 at 10 arcsec:
+    ``noise_draws`` seeded draws per law (lagrange, osculating-fd, osculating) as one batch,
+    against the per-case reference path (:func:`solvers.simulators.simulate.simulate`, rtol
+    1e-10, one draw at a time, the path of :func:`benchmark.sensitivity.run_study`) on the
+    first ``noise_ref_draws`` draws (same seeds), scaled per draw. Target: >= 100x per draw,
+    max relative J_M difference < 1e-8.
 ``memory``
     Peak RSS of a 1,000-case batched run of both laws in a fresh subprocess (``VmHWM`` from
     ``/proc/self/status``; ``resource.getrusage`` is the fallback, but its ``ru_maxrss``
@@ -55,12 +62,13 @@ DEFAULT_OUT = "results/perf.json"
 
 FULL = dict(sim_cases=256, ref_cases=16, duration=180.0, mesh_sizes=(10, 20, 40, 80),
             sweep_sizes=(64, 128, 256, 512), worker_cases=(256, 1024), memory_cases=1000,
-            optimum_case="paper-3", optimum_options={}, family_cases=100, family_seed=11)
+            optimum_case="paper-3", optimum_options={}, family_cases=100, family_seed=11,
+            noise_draws=64, noise_ref_draws=2)
 QUICK = dict(sim_cases=16, ref_cases=2, duration=20.0, mesh_sizes=(5, 10), sweep_sizes=(8, 16),
              worker_cases=(16,), memory_cases=50, optimum_case="paper-3",
              optimum_options=dict(mesh_intervals=10, windings=(0,), max_refinements=1,
                                   hs_intervals=40, mesh_tol=1e-3, second_tol=1e-3),
-             family_cases=4, family_seed=11)
+             family_cases=4, family_seed=11, noise_draws=4, noise_ref_draws=1)
 
 
 def _machine() -> dict:
@@ -215,6 +223,40 @@ def _run_candidate(case, options, cold=True):
     finally:
         optimum._solve_nlp, optimum.get_lgr, optimum.get_hs = orig_solve, orig_lgr, orig_hs
     return result, _split(solves, sum(b["seconds"] for b in builds), wall, builds)
+
+
+def bench_noise_study(cfg, emit):
+    """Batched noise study against the per-case reference path on the same seeded draws."""
+    import dataclasses
+
+    from solvers.simulators.simulate import SimulationOptions, simulate
+
+    from .casefile import load_case, resolve_case
+    from .noise_study import NOISE_LAWS, run_noise_study
+    from .run import RunOptions
+
+    case = load_case(resolve_case("paper-1"))
+    n, n_ref, noise = cfg["noise_draws"], cfg["noise_ref_draws"], 10.0
+    ref_options = SimulationOptions(rtol=1e-10, atol=1e-12, noise_arcsec=noise, seed=0)
+    t0 = time.perf_counter()
+    refs = {law: [simulate(case, law, dataclasses.replace(ref_options, seed=s))
+                  for s in range(n_ref)] for law in NOISE_LAWS}
+    ref_per_draw = (time.perf_counter() - t0) / n_ref
+    options = RunOptions(laws=NOISE_LAWS, optimum=None,
+                         simulation=SimulationOptions(seed=0))
+    t0 = time.perf_counter()
+    study = run_noise_study(case, [noise], options, n)
+    batch_per_draw = (time.perf_counter() - t0) / n
+    diff = max(abs(b - r.J_M) / abs(r.J_M) for law in NOISE_LAWS
+               for r, b in zip(refs[law], study["draws_data"][f"{noise:g}/{law}"]["J_M"]))
+    ratio = ref_per_draw / batch_per_draw
+    note = (f"per draw, {len(NOISE_LAWS)} laws, paper-1 at {noise:g} arcsec; reference on "
+            f"{n_ref} of {n} draws and scaled, batch on all {n}")
+    emit(dict(name="noise_study", ratio=ratio, baseline_seconds=ref_per_draw,
+              candidate_seconds=batch_per_draw, max_rel_diff=diff,
+              target="ratio >= 100, max rel diff J_M < 1e-8",
+              passed=ratio >= 100 and diff < 1e-8, draws=n, reference_draws=n_ref, note=note),
+         _line("noise_study", ratio, ref_per_draw, batch_per_draw, diff, note))
 
 
 def bench_optimum(cfg, emit):
@@ -531,6 +573,8 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
         bench_memory(cfg, emit)
     if want("sweep_optimum"):
         bench_sweep_optimum(cfg, emit)
+    if want("noise_study"):
+        bench_noise_study(cfg, emit)
     report["total_seconds"] = time.perf_counter() - started
     report["machine"]["load_average_end"] = (list(os.getloadavg())
                                              if hasattr(os, "getloadavg") else None)
@@ -539,7 +583,7 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     return report
 
 
-_TARGETS = ("simulator", "optimum", "mesh", "cases", "memory", "sweep_optimum")
+_TARGETS = ("simulator", "optimum", "mesh", "cases", "memory", "sweep_optimum", "noise_study")
 
 
 def _configure(parser):
