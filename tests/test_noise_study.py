@@ -70,3 +70,22 @@ def test_bad_values_exit_2(values, draws, capsys, tmp_path):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and err[0].startswith("error: ")
     assert "--values" in err[0] or "--draws" in err[0]
+
+
+@pytest.mark.slow
+def test_matched_resolve_equals_a_full_matched_solve(paper_cases, tmp_path):
+    """gap_matched's per-draw re-solve (exact_matched_J, warm start on the optimum's mesh) is the
+    matched optimum run_case solves from scratch (cached_optimum with terminal=), to 1e-6; at
+    the case's own terminal state it is J* itself."""
+    from benchmark.noise_study import exact_matched_J
+    from benchmark.optimum_cache import cached_optimum
+    from solvers.optimal_control.optimum import OptimumOptions
+
+    base = paper_cases["paper-1"].with_changes(duration=60.0)
+    optimum = cached_optimum(base, OptimumOptions(), None)
+    assert exact_matched_J(base, optimum, base.qT, base.wT) == pytest.approx(optimum.J, rel=1e-8)
+    sim = simulate(base, "lagrange", SimulationOptions(noise_arcsec=30.0, seed=2))
+    full = cached_optimum(base, OptimumOptions(), None, warm_starts={"lagrange": sim.history},
+                          terminal=(sim.q_T, sim.w_T))
+    assert full.status == "certified"
+    assert exact_matched_J(base, optimum, sim.q_T, sim.w_T) == pytest.approx(full.J, rel=1e-6)
