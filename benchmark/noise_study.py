@@ -231,10 +231,16 @@ def noise_figure(study):
             ax.fill_between(x, med * scale, p90 * scale, color=line.get_color(), alpha=0.2)
             ax.plot(x, p90 * scale, "--", color=line.get_color(), lw=0.8)
         ax.set_xscale("log")
-        if key.startswith("gap"):
-            ax.set_yscale("symlog", linthresh=0.1)
-        else:
+        shown = [v for r in study["rows"] for v in (r.get(f"{key}_median"), r.get(f"{key}_p90"))
+                 if v is not None]
+        if shown and min(shown) > 0:
             ax.set_yscale("log")
+            if max(shown) / min(shown) < 30:  # a narrow range: label values, not only decades
+                ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+                ax.yaxis.set_major_formatter(
+                    matplotlib.ticker.FormatStrFormatter("%.3g"))
+        else:  # a gap below the optimum (a law that misses wT) needs the negative side
+            ax.set_yscale("symlog", linthresh=0.1)
         ticks = [xs[v] for v in levels]
         ax.set_xticks(ticks)
         ax.set_xticklabels([f"{v:g}" for v in levels])
