@@ -145,10 +145,11 @@ def run_noise_study(base, values, options, draws, laws=NOISE_LAWS, progress=None
                     dphi, dw = terminal_deviation(base, r.q_T, r.w_T)
                     J_fo = J_opt + float(g_phi @ dphi + g_w @ dw)
                     try:
-                        Jm = exact_matched_J(base, optimum, r.q_T, r.w_T)
+                        Jm = (exact_matched_J(base, optimum, r.q_T, r.w_T)
+                              if options.matched_gap else None)
                     except RuntimeError:
                         matched_failed += 1
-                    else:
+                    if Jm is not None:
                         gm = relative_gap(r.J_M, Jm, floor)[0]
                         fo_err = abs(J_fo - Jm) / abs(Jm)
                 per["gap"].append(gap)
