@@ -82,6 +82,24 @@ def _run_opti(opti, x, J, x0, ipopt):
     return out
 
 
+def _close_and_solve(opti, S, qTs, WT, J, x, x0, ipopt, t_build):
+    """Terminal conditions, objective and solve, shared by both baseline transcriptions.
+
+    q(T) equals the signed target ``qTs`` up to the sign chosen by ``rel[3] >= 0`` (the scalar
+    part of qTs^-1 (x) q(T)), and the scaled terminal rate equals ``WT``. Returns the
+    :func:`_run_opti` record with ``build_seconds`` (time since ``t_build``, before the solve).
+    """
+    rel = _qmul(ca.vertcat(-qTs[0:3], qTs[3]), S[0:4, -1])
+    opti.subject_to(rel[0:3] == 0)
+    opti.subject_to(S[4:7, -1] - WT == 0)
+    opti.subject_to(rel[3] >= 0)
+    opti.minimize(J)
+    build = time.perf_counter() - t_build
+    r = _run_opti(opti, x, J, x0, ipopt)
+    r["build_seconds"] = build
+    return r
+
+
 def _solve_lgr(N, d, p, x0, ipopt):
     """Build (Opti, MX, constants) and solve the LGR NLP of ``solvers.optimal_control.transcription_lgr``."""
     t_build = time.perf_counter()
@@ -107,14 +125,7 @@ def _solve_lgr(N, d, p, x0, ipopt):
             opti.subject_to(ca.mtimes(In, deriv[4:7]) + ca.cross(W, ca.mtimes(In, W) + Hn) - u
                             == 0)
             J = J + h * lay.quad_weights[r] * ca.dot(u, u)
-    rel = _qmul(ca.vertcat(-qTs[0:3], qTs[3]), S[0:4, -1])
-    opti.subject_to(rel[0:3] == 0)
-    opti.subject_to(S[4:7, -1] - WT == 0)
-    opti.subject_to(rel[3] >= 0)
-    opti.minimize(J)
-    build = time.perf_counter() - t_build
-    r = _run_opti(opti, x, J, x0, ipopt)
-    r["build_seconds"] = build
+    r = _close_and_solve(opti, S, qTs, WT, J, x, x0, ipopt, t_build)
     return r, lay
 
 
@@ -145,14 +156,7 @@ def _solve_hs(N, p, Inv, x0, ipopt):
         opti.subject_to(S[:, b] - S[:, a] - h / 6.0 * (F[a] + 4 * F[m] + F[b]) == 0)
         J = J + h / 6.0 * (ca.dot(U[:, a], U[:, a]) + 4 * ca.dot(U[:, m], U[:, m])
                            + ca.dot(U[:, b], U[:, b]))
-    rel = _qmul(ca.vertcat(-qTs[0:3], qTs[3]), S[0:4, -1])
-    opti.subject_to(rel[0:3] == 0)
-    opti.subject_to(S[4:7, -1] - WT == 0)
-    opti.subject_to(rel[3] >= 0)
-    opti.minimize(J)
-    build = time.perf_counter() - t_build
-    r = _run_opti(opti, x, J, x0, ipopt)
-    r["build_seconds"] = build
+    r = _close_and_solve(opti, S, qTs, WT, J, x, x0, ipopt, t_build)
     return r
 
 
