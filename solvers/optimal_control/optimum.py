@@ -201,6 +201,17 @@ class OptimumOptions:
         saddle the search restarts along the directions of negative curvature.
     saddle_escapes : int
         At most this many rounds of restarts from saddles.
+    mumps_permuting_scaling : int
+        IPOPT's ``mumps_permuting_scaling`` of every NLP (0: none; IPOPT's default is 7, an
+        automatic choice). The NLPs are solved in scaled variables, so the permuting scaling
+        buys no accuracy here, while it costs most of the factorisation time of the
+        Hermite-Simpson NLP (``slewbench bench`` reports the figures).
+    mu_init_unbounded : float or None
+        IPOPT's initial barrier parameter ``mu_init`` of the NLPs without a control bound (see
+        :func:`solvers.optimal_control.transcription_lgr.nlp_ipopt_options`: their one
+        inequality is inactive at every feasible point); None keeps IPOPT's default 0.1.
+        Bounded NLPs always start at the default, since their bounds are active at the
+        optimum.
     bounded_tol : float
         With an actuator limit that is active at the optimum, the mesh tolerance (instead of
         ``mesh_tol``) and the Hermite-Simpson agreement (instead of ``second_tol``). The
@@ -235,6 +246,8 @@ class OptimumOptions:
     second_order: bool = True
     saddle_escapes: int = 3
     bounded_tol: float = 1e-6
+    mumps_permuting_scaling: int = 0
+    mu_init_unbounded: float | None = 1e-9
 
     def as_dict(self) -> dict:
         """The options as a plain dict (recorded in :attr:`OptimumResult.options`).
@@ -255,7 +268,10 @@ class OptimumOptions:
         -------
         dict
             ``print_level`` 0, ``sb`` "yes", ``tol`` = ``ipopt_tol``, ``max_iter``,
-            ``max_wall_time`` = ``max_solve_seconds`` (s) and ``linear_solver`` "mumps".
+            ``max_wall_time`` = ``max_solve_seconds`` (s), ``linear_solver`` "mumps",
+            ``mumps_permuting_scaling`` and, unless None, ``mu_init_unbounded`` (applied by
+            :func:`solvers.optimal_control.transcription_lgr.nlp_ipopt_options` to the NLPs
+            without a control bound).
         """
         return {
             "print_level": 0,
@@ -264,6 +280,9 @@ class OptimumOptions:
             "max_iter": int(self.max_iter),
             "max_wall_time": float(self.max_solve_seconds),
             "linear_solver": "mumps",
+            "mumps_permuting_scaling": int(self.mumps_permuting_scaling),
+            **({} if self.mu_init_unbounded is None
+               else {"mu_init_unbounded": float(self.mu_init_unbounded)}),
         }
 
 

@@ -279,14 +279,12 @@ class LGRTranscription:
         k = np.minimum((tau / h).astype(int), N - 1)
         s = tau / h - k
         pts = np.concatenate([[0.0], self.tau_colloc])
-        Sout = np.empty((7, tau.size))
-        Uout = np.empty((3, tau.size))
-        for kk in np.unique(k):
-            m = k == kk
-            Ls = lagrange_basis_matrix(pts, s[m])
-            Lu = lagrange_basis_matrix(self.tau_colloc, s[m])
-            Sout[:, m] = S[:, kk * d: kk * d + d + 1] @ Ls.T
-            Uout[:, m] = U[:, kk * d: kk * d + d] @ Lu.T
+        # every sample at once: the basis at its local time, times the values of its interval
+        # (state node k d + j, control k d + j), instead of one small product per interval
+        Ls = lagrange_basis_matrix(pts, s)  # (n, d + 1)
+        Lu = lagrange_basis_matrix(self.tau_colloc, s)  # (n, d)
+        Sout = np.einsum("inj,nj->in", S[:, (k * d)[:, None] + np.arange(d + 1)], Ls)
+        Uout = np.einsum("inj,nj->in", U[:, (k * d)[:, None] + np.arange(d)], Lu)
         return Sout, Uout
 
     def control_polynomial(self, x, interval):
@@ -433,25 +431,37 @@ def _nlp_expressions(N: int, d: int, mapped: bool, bound_kind: str | None = None
 
 
 def nlp_ipopt_options(ipopt_options: dict, bound_kind) -> dict:
-    """IPOPT options of an NLP: a bounded one relaxes its inequality bounds by 1e-10 (relative)
-    instead of IPOPT's default 1e-8, so that a control bound is met well inside the 1e-8
-    feasibility test of every solve.
+    """IPOPT options of an NLP, from the options of a solve and the NLP's control-bound kind.
+
+    * A bounded NLP relaxes its inequality bounds by 1e-10 (relative) instead of IPOPT's
+      default 1e-8, so that a control bound is met well inside the 1e-8 feasibility test of
+      every solve; its barrier starts at IPOPT's default ``mu_init``.
+    * An NLP without a control bound has one inequality, the sign selection (scalar part of
+      ``qT_s^-1 (x) q(1)`` >= 0). The terminal conditions make that scalar part +1 at every
+      feasible point, so the inequality is never active near a solution and a large initial
+      barrier only spends iterations on its slack: such an NLP takes ``mu_init`` from the
+      pseudo-option ``mu_init_unbounded`` when it is given.
 
     Parameters
     ----------
     ipopt_options : dict
-        The IPOPT options of the solve (:meth:`~solvers.optimal_control.optimum.OptimumOptions.ipopt_options`).
+        The IPOPT options of the solve (:meth:`~solvers.optimal_control.optimum.OptimumOptions.ipopt_options`),
+        optionally with ``mu_init_unbounded`` (not an IPOPT option; removed here).
     bound_kind : str or None
         The NLP's control-bound kind (None, ``"box"``, ``"norm"``).
 
     Returns
     -------
     dict
-        A copy, with ``bound_relax_factor`` for a bounded NLP (unless already given).
+        A copy, with ``bound_relax_factor`` for a bounded NLP (unless already given), or
+        ``mu_init`` for an unbounded one (unless ``mu_init`` is already given).
     """
     opts = dict(ipopt_options)
+    mu_init_unbounded = opts.pop("mu_init_unbounded", None)
     if bound_kind is not None:
         opts.setdefault("bound_relax_factor", 1e-10)
+    elif mu_init_unbounded is not None:
+        opts.setdefault("mu_init", float(mu_init_unbounded))
     return opts
 
 
