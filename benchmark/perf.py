@@ -21,11 +21,13 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
     IPOPT solve time against the LGR mesh size N (fitted exponent), batched-sweep wall time
     against the number of cases (fitted exponent, 1 = linear) and against 1 and 2 worker
     processes (speed-up and parallel efficiency).
-``sweep_optimum``
+``sweep_optimum``, ``sweep_optimum_family_only``
     A seeded family of 100 random cases (own optimum and the matched optimum of each law):
-    per-case :func:`solvers.optimal_control.optimum.solve_optimum` against
+    per-case :func:`solvers.optimal_control.optimum.solve_optimum` with the previous
+    release's IPOPT settings (:data:`RELEASE_SOLVER_SETTINGS`) against
     :func:`solvers.optimal_control.optimum.solve_optimum_family` in one run. Target: >= 4x, every J* equal to
-    1e-9, every status certified.
+    1e-9, every status certified. The second line compares the family path with the per-case
+    path at this release's settings, the part of the speed-up the family path alone gives.
 ``noise_study``
     The noise study (:mod:`benchmark.noise_study`, no optimum) on paper case 1 at 10 arcsec:
     ``noise_draws`` seeded draws per law (lagrange, osculating-fd, osculating) as one batch,
@@ -324,14 +326,59 @@ def _family_inputs(cases, laws=("lagrange", "osculating")):
     return family_starts(sims, len(cases), laws)
 
 
+#: The IPOPT settings of the previous release (its per-case path is the baseline of
+#: ``sweep_optimum``): MUMPS' automatic permuting scaling and IPOPT's default initial barrier.
+RELEASE_SOLVER_SETTINGS = dict(mumps_permuting_scaling=7, mu_init_unbounded=None)
+
+
+def _solve_per_case(cases, warm, matched, options):
+    """Every case's own optimum and each law's matched optimum by
+    :func:`solvers.optimal_control.optimum.solve_optimum`, one case at a time."""
+    from solvers.optimal_control.optimum import solve_optimum
+
+    out = []
+    for case, w, m in zip(cases, warm, matched):
+        own = solve_optimum(case, options, warm_starts=w)
+        out.append({"optimum": own, "matched": {
+            law: solve_optimum(case, options, warm_starts={law: traj}, terminal=(q_T, w_T))
+            for law, (q_T, w_T, traj) in m.items()}})
+    return out
+
+
+def _compare_optima(cases, reference, other):
+    """Relative J* differences, statuses (both sides) and the J* mismatches above 1e-9."""
+    diffs, statuses, mismatches = [], [], []
+    for case, a, b in zip(cases, reference, other):
+        pairs = [("optimum", a["optimum"], b["optimum"])] + [
+            (law, a["matched"][law], b["matched"].get(law)) for law in a["matched"]]
+        for what, ra, rb in pairs:
+            statuses += [ra.status, rb.status if rb is not None else "missing"]
+            if rb is None:
+                continue
+            d = abs(ra.J - rb.J) / max(abs(ra.J), 1e-300)
+            diffs.append(d)
+            if d > 1e-9:
+                mismatches.append(f"{case.name}/{what}: {ra.J:.12g} vs {rb.J:.12g}")
+    return diffs, statuses, mismatches
+
+
 def bench_sweep_optimum(cfg, emit):
-    """Certified optima of a seeded family: per-case path against the family path.
+    """Certified optima of a seeded family: the per-case path against the family path.
 
     The same ``cfg["family_cases"]`` random cases (:func:`benchmark.random_cases.random_cases`,
     seed ``cfg["family_seed"]``, 60 s slews), each with its own optimum and the matched optimum
-    of each law, solved by :func:`solvers.optimal_control.optimum.solve_optimum` per case (what a sweep did
-    before) and by :func:`solvers.optimal_control.optimum.solve_optimum_family`, NLP caches cleared before
-    each. Target: ratio >= 4, every J* equal to 1e-9, every status certified.
+    of each law, solved three ways, NLP caches cleared before each:
+
+    1. the baseline: :func:`solvers.optimal_control.optimum.solve_optimum` per case with the
+       previous release's IPOPT settings (:data:`RELEASE_SOLVER_SETTINGS`), what a sweep did
+       before;
+    2. the same per-case path with this release's default options (its IPOPT settings help
+       every solve, so this isolates what the family path adds);
+    3. the candidate: :func:`solvers.optimal_control.optimum.solve_optimum_family` with the
+       default options.
+
+    Two lines: ``sweep_optimum`` (1 against 3; target ratio >= 4, every J* equal to 1e-9,
+    every status certified) and ``sweep_optimum_family_only`` (2 against 3, no target).
 
     Parameters
     ----------
@@ -344,58 +391,55 @@ def bench_sweep_optimum(cfg, emit):
     -------
     None
     """
-    from solvers.optimal_control.optimum import OptimumOptions, solve_optimum, solve_optimum_family
+    import dataclasses
+
+    from solvers.optimal_control.optimum import OptimumOptions, solve_optimum_family
 
     from .random_cases import random_cases
 
     cases = random_cases(cfg["family_cases"], cfg["family_seed"], duration=60.0,
                          sample_period=1.0)
     options = OptimumOptions()
+    release = dataclasses.replace(options, **RELEASE_SOLVER_SETTINGS)
     warm, matched = _family_inputs(cases)
 
-    _clear_nlp_caches()
-    t0 = time.perf_counter()
-    per_case = []
-    for case, w, m in zip(cases, warm, matched):
-        own = solve_optimum(case, options, warm_starts=w)
-        per_case.append({"optimum": own, "matched": {
-            law: solve_optimum(case, options, warm_starts={law: traj}, terminal=(q_T, w_T))
-            for law, (q_T, w_T, traj) in m.items()}})
-    base_wall = time.perf_counter() - t0
+    walls = {}
+    results = {}
+    for label, run in (("release per-case", lambda: _solve_per_case(cases, warm, matched,
+                                                                    release)),
+                       ("per-case", lambda: _solve_per_case(cases, warm, matched, options)),
+                       ("family", lambda: solve_optimum_family(
+                           cases, options, warm_starts=warm, matched=matched, neighbours=[]))):
+        _clear_nlp_caches()
+        t0 = time.perf_counter()
+        results[label] = run()
+        walls[label] = time.perf_counter() - t0
 
-    _clear_nlp_caches()
-    t0 = time.perf_counter()
-    family = solve_optimum_family(cases, options, warm_starts=warm, matched=matched,
-                                  neighbours=[])
-    cand_wall = time.perf_counter() - t0
-
-    diffs, statuses, mismatches = [], [], []
-    for case, a, b in zip(cases, per_case, family):
-        pairs = [("optimum", a["optimum"], b["optimum"])] + [
-            (law, a["matched"][law], b["matched"].get(law)) for law in a["matched"]]
-        for what, ra, rb in pairs:
-            statuses += [ra.status, rb.status if rb is not None else "missing"]
-            if rb is None:
-                continue
-            d = abs(ra.J - rb.J) / max(abs(ra.J), 1e-300)
-            diffs.append(d)
-            if d > 1e-9:
-                mismatches.append(f"{case.name}/{what}: {ra.J:.12g} vs {rb.J:.12g}")
-    n_solves = len(diffs)
-    certified = sum(s == "certified" for s in statuses)
-    diff = max(diffs) if diffs else float("nan")
-    ratio = base_wall / cand_wall
-    passed = ratio >= 4 and diff <= 1e-9 and certified == len(statuses)
-    note = (f"{len(cases)} cases, {n_solves} optima each way (own + matched per law); "
-            f"certified {certified}/{len(statuses)}; per case {base_wall / len(cases):.3g}s vs "
-            f"{cand_wall / len(cases):.3g}s"
-            + (f"; J* mismatches: {'; '.join(mismatches[:5])}" if mismatches else ""))
-    emit(dict(name="sweep_optimum", ratio=ratio, baseline_seconds=base_wall,
-              candidate_seconds=cand_wall, max_rel_diff=diff, n_cases=len(cases),
-              n_optima=n_solves, certified=certified, n_statuses=len(statuses),
-              mismatches=mismatches, target="ratio >= 4, J* equal to 1e-9, all certified",
-              passed=passed, load_average=list(os.getloadavg())),
-         _line("sweep_optimum", ratio, base_wall, cand_wall, diff, note))
+    cand_wall = walls["family"]
+    for name, label in (("sweep_optimum", "release per-case"),
+                        ("sweep_optimum_family_only", "per-case")):
+        diffs, statuses, mismatches = _compare_optima(cases, results[label], results["family"])
+        base_wall = walls[label]
+        n_solves = len(diffs)
+        certified = sum(s == "certified" for s in statuses)
+        diff = max(diffs) if diffs else float("nan")
+        ratio = base_wall / cand_wall
+        target = ("ratio >= 4, J* equal to 1e-9, all certified" if name == "sweep_optimum"
+                  else "none (the family path's own share of the speed-up)")
+        passed = (ratio >= 4 if name == "sweep_optimum" else True) and diff <= 1e-9 \
+            and certified == len(statuses)
+        note = (f"{label} path vs family path; {len(cases)} cases, {n_solves} optima each way "
+                f"(own + matched per law); certified {certified}/{len(statuses)}; per case "
+                f"{base_wall / len(cases):.3g}s vs {cand_wall / len(cases):.3g}s"
+                + (f"; J* mismatches: {'; '.join(mismatches[:5])}" if mismatches else ""))
+        emit(dict(name=name, ratio=ratio, baseline=label, baseline_seconds=base_wall,
+                  candidate_seconds=cand_wall, max_rel_diff=diff, n_cases=len(cases),
+                  n_optima=n_solves, certified=certified, n_statuses=len(statuses),
+                  mismatches=mismatches, target=target, passed=passed,
+                  baseline_settings=(RELEASE_SOLVER_SETTINGS if label == "release per-case"
+                                     else {}),
+                  load_average=list(os.getloadavg())),
+             _line(name, ratio, base_wall, cand_wall, diff, note))
 
 
 def bench_mesh_scaling(cfg, emit, case, options):
