@@ -162,3 +162,42 @@ def test_result_is_json_safe_and_nlp_is_cached(paper2_global):
 def test_paper_cases_certified(n):
     res = solve_optimum(paper_case(n))
     assert res.status == "certified", res.message
+
+
+def test_nlp_ipopt_options_barrier_only_for_unbounded_nlps():
+    from solvers.optimal_control.transcription_lgr import nlp_ipopt_options
+
+    ipopt = OptimumOptions().ipopt_options()
+    assert ipopt["mumps_permuting_scaling"] == 0 and ipopt["mu_init_unbounded"] == 1e-9
+    unbounded = nlp_ipopt_options(ipopt, None)
+    assert unbounded["mu_init"] == 1e-9 and "mu_init_unbounded" not in unbounded
+    for kind in ("box", "norm"):
+        bounded = nlp_ipopt_options(ipopt, kind)
+        assert "mu_init" not in bounded and "mu_init_unbounded" not in bounded
+        assert bounded["bound_relax_factor"] == 1e-10
+    # an explicit mu_init wins; None keeps IPOPT's default barrier
+    assert nlp_ipopt_options(dict(ipopt, mu_init=0.5), None)["mu_init"] == 0.5
+    assert "mu_init" not in nlp_ipopt_options(OptimumOptions(mu_init_unbounded=None)
+                                              .ipopt_options(), None)
+
+
+def test_solver_settings_do_not_move_the_optimum():
+    # the same certified J* with this release's IPOPT settings and with IPOPT's defaults
+    # (MUMPS' automatic permuting scaling, initial barrier 0.1) on an asymmetric body with a
+    # tumbling start, where no closed form exists; and both equal to the analytic cubic on a
+    # spherical body (J* = 12 I^2 Phi^2 / T^3)
+    default = OptimumOptions()
+    release = OptimumOptions(mumps_permuting_scaling=7, mu_init_unbounded=None)
+    qT = quat_from_rotvec(np.array([0.3, -0.8, 0.5]))
+    case = Case.build("tumbling", [30.0, 45.0, 60.0], 50.0, 1.0, [0, 0, 0, 1.0],
+                      np.radians([0.4, -0.2, 0.1]), qT, wT=np.zeros(3))
+    a, b = solve_optimum(case, default), solve_optimum(case, release)
+    assert a.status == b.status == "certified", (a.message, b.message)
+    assert a.J == pytest.approx(b.J, rel=1e-10) and a.sign == b.sign
+    phi, T = np.radians(90.0), 30.0
+    sphere = Case.build("sphere", [I_SPHERE] * 3, T, 1.0, [0, 0, 0, 1.0], np.zeros(3),
+                        quat_from_rotvec(np.array([0.0, phi, 0.0])), wT=np.zeros(3))
+    for options in (default, release):
+        res = solve_optimum(sphere, options)
+        assert res.status == "certified", res.message
+        assert res.J == pytest.approx(12 * I_SPHERE**2 * phi**2 / T**3, rel=1e-9)
