@@ -172,7 +172,11 @@ def _chunk_size(n_todo, workers, options):
     except ImportError:
         return 1
     if options.optimum is not None:
-        return 1  # the optimum dominates; per-case tasks keep the progress bar honest
+        # The batched simulator's cost per case falls about as 1/batch up to a few dozen
+        # cases (one case alone simulates slower than its certified optimum solves), and
+        # the family path warm-starts each case from the chunk's solved ones; chunks of at
+        # most 16 still update the progress bar every few seconds.
+        return max(1, min(16, n_todo // (2 * max(1, workers)) or 1))
     return max(1, min(64, n_todo // (4 * max(1, workers)) or 1))
 
 
