@@ -74,20 +74,11 @@ def _gradient_vectors(sens):
 
 def exact_matched_J(case, optimum, q_T, w_T):
     """J* re-solved (warm start from ``optimum``, on its certification mesh, same sign) to the
-    terminal state ``(q_T, w_T)``: the reference for the first-order ``gap_matched``."""
-    from solvers.optimal_control import optimum_sensitivity as osens
+    terminal state ``(q_T, w_T)``: the reference for the first-order ``gap_matched``
+    (:func:`solvers.optimal_control.optimum_sensitivity.resolve_J` with ``terminal``)."""
+    from solvers.optimal_control.optimum_sensitivity import resolve_J
 
-    tr, x0, sign = osens._setup(case, optimum)
-    phys = osens._physical(case, sign)
-    phys["qT"] = sign * np.asarray(q_T, float)
-    if phys["qT"] @ (sign * np.asarray(case.qT, float)) < 0:
-        phys["qT"] = -phys["qT"]
-    phys["wT"] = np.asarray(w_T, float)
-    p, jfac = osens._scaled(phys)
-    f, _, _, ok, status, _ = osens._solve(tr, x0, p, osens._bound(phys))
-    if not ok:
-        raise RuntimeError(f"matched re-solve failed: {status}")
-    return f * jfac
+    return resolve_J(case, optimum, terminal=(q_T, w_T))
 
 
 def run_noise_study(base, values, options, draws, laws=NOISE_LAWS, progress=None):

@@ -175,14 +175,14 @@ def _bound_rows(tr, bound):
     return np.nan_to_num(lbg[m:], neginf=0.0), np.nan_to_num(ubg[m:], posinf=0.0)
 
 
-def resolve_J(case, optimum, name=None, eps=0.0, x0=None):
+def resolve_J(case, optimum, name=None, eps=0.0, x0=None, terminal=None):
     """J* re-solved (warm start) with parameter ``name`` moved by ``eps``: the local optimum
     function J*(theta) whose derivative :func:`optimum_sensitivity` returns.
 
     The re-solve uses the LGR NLP on the last mesh listed in the optimum's certification
     (``certification["meshes"]``; the search mesh of its options if there is none), the
     optimum's degree and IPOPT options and its target sign (the same local problem), with the
-    case's own target (qT, wT).
+    case's own target (qT, wT) or ``terminal``.
 
     Parameters
     ----------
@@ -201,6 +201,10 @@ def resolve_J(case, optimum, name=None, eps=0.0, x0=None):
     x0 : ndarray, optional
         Initial decision vector on that mesh (scaled variables); by default the optimum's
         trajectory interpolated onto it.
+    terminal : (q_T, w_T), optional
+        Another terminal state (quaternion ``[x, y, z, w]`` inertial to body, body rate
+        rad/s), e.g. the state a law reached: the matched optimum near this one. Its quaternion
+        takes the sign nearest the optimum's target sign, so the local problem stays the same.
 
     Returns
     -------
@@ -216,6 +220,10 @@ def resolve_J(case, optimum, name=None, eps=0.0, x0=None):
     """
     tr, xw, sign = _setup(case, optimum)
     phys = _physical(case, sign)
+    if terminal is not None:
+        q_T = np.asarray(terminal[0], float)
+        phys["qT"] = q_T if q_T @ phys["qT"] >= 0 else -q_T
+        phys["wT"] = np.asarray(terminal[1], float)
     if name is not None:
         phys = _perturb(phys, name, eps)
     p, jfac = _scaled(phys)
