@@ -18,6 +18,7 @@ from .attitude import _cross, quat_multiply, quat_normalize, relative_rotvec
 __all__ = [
     "angular_acceleration",
     "quat_derivative",
+    "rigid_body_rhs_1d",
     "torque_for",
     "propagate_torque_free",
     "implied_target_rate",
@@ -105,12 +106,86 @@ def quat_derivative(q, omega):
     return 0.5 * quat_multiply(q, np.concatenate([omega, zero], axis=-1))
 
 
+def rigid_body_rhs_1d(q, omega, torque, inertia, inertia_inv, bias):
+    """Right-hand side of the rigid body (Eq 53) and its kinematics for ONE state, in floats.
+
+    The single-state fast path of :func:`quat_derivative` and :func:`angular_acceleration`:
+    the same formulas in the same order of operations, written out in plain Python floats,
+    because on one state of 7 numbers the array functions spend nearly all their time in
+    numpy's per-call overhead (integrators call a right-hand side thousands of times per
+    trajectory). The results are those of the array functions: the same products and sums
+    in the same order (bit for bit with numpy 2; at most the sign of a zero can differ, and a
+    numpy that sums in another order would change the last bit).
+
+    Frames and units: quaternion ``[x, y, z, w]`` (scalar last) rotating the inertial frame
+    into the body frame; body rate ``omega`` (rad/s), torque ``M`` (N m), inertia ``I``
+    (kg m^2) and momentum bias ``h`` (N m s), all in body axes::
+
+        q_dot = 1/2 q (x) [omega, 0],        omega_dot = I^-1 (M - omega x (I omega + h)).
+
+    Parameters
+    ----------
+    q : sequence of 4 floats
+        Attitude ``[x, y, z, w]``, inertial to body (not normalised here).
+    omega : sequence of 3 floats
+        Body rate (rad/s, body axes).
+    torque : sequence of 3 floats
+        Applied torque ``M`` (N m, body axes).
+    inertia, inertia_inv : sequence of 3 sequences of 3 floats
+        Inertia ``I`` (kg m^2, body axes) and its inverse, row by row.
+    bias : sequence of 3 floats
+        Momentum bias ``h`` (N m s, body axes).
+
+    Returns
+    -------
+    tuple of 7 floats
+        ``(q_dot_x, q_dot_y, q_dot_z, q_dot_w, omega_dot_x, omega_dot_y, omega_dot_z)`` in
+        1/s and rad/s^2.
+
+    Notes
+    -----
+    Any sequences work (numpy arrays too), but the speed comes from Python floats: convert
+    once with ``ndarray.tolist()`` and pass lists or tuples (the state of an integrator step
+    with ``y.tolist()``).
+    """
+    qx, qy, qz, qw = q
+    wx, wy, wz = omega
+    mx, my, mz = torque
+    (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = inertia
+    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = inertia_inv
+    bx, by, bz = bias
+    # angular_acceleration: momentum I omega + h, gyroscopic omega x momentum, then I^-1.
+    # The matrix-vector products sum as (x0 + x2) + x1, the order numpy's einsum uses for a
+    # row of three, so that both paths give the same bits, not merely the same to round-off.
+    hx = (i00 * wx + i02 * wz) + i01 * wy + bx
+    hy = (i10 * wx + i12 * wz) + i11 * wy + by
+    hz = (i20 * wx + i22 * wz) + i21 * wy + bz
+    ex = mx - (wy * hz - wz * hy)
+    ey = my - (wz * hx - wx * hz)
+    ez = mz - (wx * hy - wy * hx)
+    # quat_multiply(q, [omega, 0]): vector part w omega + 0 q_v + q_v x omega (the zero
+    # product only changes the sign of a zero), scalar part 0 w - q_v . omega
+    return (0.5 * (qw * wx + (qy * wz - qz * wy)),
+            0.5 * (qw * wy + (qz * wx - qx * wz)),
+            0.5 * (qw * wz + (qx * wy - qy * wx)),
+            0.5 * -(qx * wx + qy * wy + qz * wz),
+            (j00 * ex + j02 * ez) + j01 * ey,
+            (j10 * ex + j12 * ez) + j11 * ey,
+            (j20 * ex + j22 * ez) + j21 * ey)
+
+
+_NO_TORQUE = (0.0, 0.0, 0.0)
+
+
 def _coast_rhs(inertia, inertia_inv, bias):
+    # the single-state fast path (same numbers as the array functions, without their overhead)
+    inertia, inertia_inv, bias = (np.asarray(a, dtype=float).tolist()
+                                  for a in (inertia, inertia_inv, bias))
+
     def rhs(_t, y):
-        q, w = y[:4], y[4:]
-        return np.concatenate(
-            [quat_derivative(q, w), angular_acceleration(inertia, inertia_inv, bias, w, 0.0)]
-        )
+        qx, qy, qz, qw, wx, wy, wz = y.tolist()
+        return rigid_body_rhs_1d((qx, qy, qz, qw), (wx, wy, wz), _NO_TORQUE, inertia,
+                                 inertia_inv, bias)
 
     return rhs
 

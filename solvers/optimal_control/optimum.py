@@ -88,7 +88,7 @@ from scipy.integrate import solve_ivp
 from ..core.attitude import (eigen_angle, quat_conjugate, quat_from_rotvec, quat_multiply,
                        rotation_matrix, rotvec_from_quat)
 from ..core.case import Case
-from ..core.dynamics import angular_acceleration, quat_derivative, torque_for
+from ..core.dynamics import rigid_body_rhs_1d, torque_for
 from ..core.gap import cost_floor, relative_change
 from ..core.jsonsafe import json_safe
 from .problem import ControlBound, Scale, scaled_parameters
@@ -871,10 +871,15 @@ def _solve_nlp(solver, x0, p, lbg, ubg):
 # ---------------------------------------------------------------------------------------------
 def _resimulate(case, tr, x, qT_target, wT_target):
     """Integrate the optimal torque polynomial with scipy (solvers.core.dynamics), interval by
-    interval (the torque is discontinuous at mesh points). Returns dict of errors and J."""
+    interval (the torque is discontinuous at mesh points). Returns dict of errors and J.
+
+    The right-hand side is the single-state fast path of the dynamics
+    (:func:`solvers.core.dynamics.rigid_body_rhs_1d`, the same numbers as the array functions)
+    with the torque polynomial evaluated by Horner's rule in Python floats."""
     T = case.duration
     ic = float(np.trace(case.inertia) / 3.0)
-    I, Iinv, h = case.inertia, case.inertia_inv, case.momentum_bias
+    inertia, inertia_inv, bias = (np.asarray(a, dtype=float).tolist() for a in
+                                  (case.inertia, case.inertia_inv, case.momentum_bias))
     N = tr.N
     y = np.concatenate([case.q0, case.w0, [0.0]])
     Jscale = max(abs(tr.scaled_cost(x)) * ic**2 / T**3, 1e-300)
@@ -885,17 +890,19 @@ def _resimulate(case, tr, x, qT_target, wT_target):
         t_a, t_b = k * T / N, (k + 1) * T / N
 
         # monomial coefficients of the interpolating torque polynomial (Vandermonde solve,
-        # exact for d <= 9 nodes in [0, 1]); Horner evaluation per right-hand side call
+        # exact for d <= 9 nodes in [0, 1]), highest degree first for Horner's rule
         coeffs = np.linalg.solve(np.vander(nodes, increasing=True), vals.T)  # (d, 3)
+        (lead_x, lead_y, lead_z), *lower = coeffs[::-1].tolist()
 
-        def rhs(t, yy, coeffs=coeffs, t_a=t_a):
+        def rhs(t, yy, t_a=t_a, lower=lower, lead=(lead_x, lead_y, lead_z)):
             s = (t - t_a) * N / T
-            M = coeffs[-1].copy()
-            for c in coeffs[-2::-1]:
-                M = M * s + c
-            q, w = yy[:4], yy[4:7]
-            return np.concatenate([quat_derivative(q, w),
-                                   angular_acceleration(I, Iinv, h, w, M), [M @ M]])
+            mx, my, mz = lead
+            for cx, cy, cz in lower:
+                mx, my, mz = mx * s + cx, my * s + cy, mz * s + cz
+            qx, qy, qz, qw, wx, wy, wz, _ = yy.tolist()
+            return (*rigid_body_rhs_1d((qx, qy, qz, qw), (wx, wy, wz), (mx, my, mz),
+                                       inertia, inertia_inv, bias),
+                    mx * mx + my * my + mz * mz)
 
         sol = solve_ivp(rhs, (t_a, t_b), y, method="DOP853", rtol=1e-12, atol=atol)
         if not sol.success:
