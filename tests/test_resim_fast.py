@@ -194,3 +194,183 @@ def test_resimulate_against_a_reference_integration(optima, name):
     assert abs(got["err_T_deg"] - err_ref) <= 1e-11
     assert abs(got["rate_err_T_deg_s"] - rate_ref) <= 1e-13
     assert got["err_T_deg"] < 1e-3 and got["rate_err_T_deg_s"] < 1e-4
+
+
+# ---------------------------------------------------------------------------------------------
+# second_order_check against the definition written densely
+# ---------------------------------------------------------------------------------------------
+def _dense_second_order(N, degree, x, p, generators=(), bound=None):
+    """The second-order figures by their definition, with dense linear algebra throughout:
+    least-squares multipliers (dense normal equations or LAPACK lstsq), the feasible
+    directions ``basis = [dS/dU; I]`` by a dense solve of the linearised dynamics, ``Zu`` an
+    SVD null space of the reduced terminal and active-bound rows, the generalised eigenproblem ``(Z^T H Z, Z^T Z)`` with
+    ``Z = basis Zu`` and its eigenvectors."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):  # as second_order_check runs
+        return _dense_second_order_figures(N, degree, x, p, generators, bound)
+
+
+def _dense_second_order_figures(N, degree, x, p, generators, bound):
+    import scipy.linalg as sl
+
+    from solvers.optimal_control.optimum import _active_bound_rows
+    from solvers.optimal_control.transcription_lgr import get_lgr_derivatives
+
+    fun = get_lgr_derivatives(N, degree, None if bound is None else bound.kind)
+    m = fun.size1_out(1)
+    grad, A_all, _ = (np.array(v) for v in fun(x, p, np.zeros(m)))
+    grad = grad.ravel()
+    n_states = 7 * (N * degree + 1)
+    n_base = n_states + 7
+    active = (np.zeros(0, int) if bound is None else _active_bound_rows(N, degree, x, bound)[0])
+    rows = np.concatenate([np.arange(n_base - 1), n_base + active])
+    A = A_all[rows]
+    if active.size:  # A A^T singular: LAPACK least squares (minimum norm)
+        lam = np.linalg.lstsq(A.T, -grad, rcond=None)[0]
+    else:
+        # the normal equations, as the check solves them (sparse there, dense here): with
+        # LAPACK's lstsq instead the multipliers, and through H the eigenvalues, move by
+        # ~1e-8 relative (the normal equations square the condition number of A)
+        lam = np.linalg.solve(A @ A.T, -(A @ grad))
+    lam_all = np.zeros(m)
+    lam_all[rows] = lam
+    H = np.array(fun(x, p, lam_all)[2])
+    sens = -np.linalg.solve(A[:n_states, :n_states], A[:n_states, n_states:])
+    basis = np.vstack([sens, np.eye(sens.shape[1])])
+    Z = basis @ sl.null_space(A[n_states:] @ basis, rcond=1e-12)
+    eig, vec = sl.eigh(Z.T @ H @ Z, Z.T @ Z)
+    out = {"stationarity": np.max(np.abs(grad + A.T @ lam)), "min_eig": eig[0],
+           "max_eig": eig[-1], "negative": int(np.sum(eig < -1e-8 * abs(eig[-1])))}
+    out["directions"] = Z @ vec[:, :out["negative"]]
+    flat = [g / np.linalg.norm(g) for g in generators
+            if np.linalg.norm(A @ g) <= 1e-6 * np.linalg.norm(g) * max(1.0, np.abs(A).max())
+            and abs(g @ H @ g) <= 1e-8 * abs(eig[-1]) * (g @ g)]
+    if generators:
+        Zc = Z
+        if flat:
+            coef = np.linalg.lstsq(Z, np.array(flat).T, rcond=None)[0]
+            Zc = Z @ np.linalg.qr(coef, mode="complete")[0][:, len(flat):]
+        out["symmetric"] = len(flat)
+        out["min_eig_transverse"] = sl.eigh(Zc.T @ H @ Zc, Zc.T @ Zc, eigvals_only=True)[0]
+    if bound is not None:
+        out["active_bounds"] = int(active.size)
+    return out
+
+
+def _assert_second_order_agrees(got, ref, x):
+    """``got`` (second_order_check) against ``ref`` (_dense_second_order). The tolerance,
+    1e-8 of the largest eigenvalue, is set by the multipliers: the normal equations square
+    the condition number of A, so a dense and a sparse solve of them differ by ~1e-12 in the
+    multipliers and ~1e-10 in the eigenvalues; with an active bound the minimum-norm
+    multipliers of the dependent bound rows are more sensitive still (the figures move by
+    ~1e-8 when only the number of BLAS threads changes)."""
+    from scipy.linalg import subspace_angles
+
+    scale = abs(ref["max_eig"])
+    assert abs(got["max_eig"] - ref["max_eig"]) <= 1e-8 * scale
+    # the smallest eigenvalue can be a round-off zero: relative to the spectrum's scale
+    assert abs(got["min_eig"] - ref["min_eig"]) <= 1e-8 * scale
+    assert got["negative"] == ref["negative"]
+    # a residual at the level of IPOPT's tolerance and of the solves' round-off
+    assert got["stationarity"] == pytest.approx(ref["stationarity"], rel=1e-3, abs=1e-9)
+    assert got["directions"].shape == ref["directions"].shape == (x.size, ref["negative"])
+    if ref["negative"]:
+        # eigenvectors of a repeated eigenvalue are any basis of its space: compare spans
+        assert np.max(subspace_angles(got["directions"], ref["directions"])) <= 1e-6
+    for key in ("symmetric", "active_bounds"):
+        assert got.get(key) == ref.get(key)
+    if "min_eig_transverse" in ref:
+        assert abs(got["min_eig_transverse"] - ref["min_eig_transverse"]) <= 1e-8 * scale
+
+
+def _search_point(case):
+    """(N, degree, x, p, bound) of the optimum of ``case`` on the search mesh (one solve)."""
+    from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
+    from solvers.optimal_control.problem import ControlBound, Scale, scaled_parameters
+
+    options = OptimumOptions(search=False, refine=False, second_transcription=False,
+                             second_order=False)
+    sol = solve_optimum(case, options).search_solution
+    p = scaled_parameters(case.inertia, case.momentum_bias, case.duration, case.q0, case.w0,
+                          sol["sign"] * case.qT, case.wT)[0]
+    ic = float(np.trace(case.inertia) / 3.0)
+    bound = ControlBound.from_actuator(case.actuator, Scale(ic, case.duration))
+    return sol["N"], options.degree, sol["x"], p, bound
+
+
+def test_second_order_check_on_a_random_case_and_paper_1(paper_cases):
+    from benchmark.random_cases import random_cases
+    from solvers.optimal_control.optimum import second_order_check
+
+    for case in (random_cases(1, 11, duration=60.0, sample_period=1.0)[0],
+                 paper_cases["paper-1"]):
+        N, d, x, p, bound = _search_point(case)
+        got = second_order_check(N, d, x, p)
+        _assert_second_order_agrees(got, _dense_second_order(N, d, x, p), x)
+        assert got["negative"] == 0 and got["directions"].shape == (x.size, 0)
+
+
+def test_second_order_check_at_a_saddle():
+    """The eigen-axis extremal of the flat plate (test_optimum_stress): two negative
+    eigenvalues, and the directions are feasible directions of negative curvature."""
+    from test_optimum_stress import _about_z, _eigen_axis_stationary_point
+
+    from solvers.optimal_control.optimum import second_order_check
+    from solvers.optimal_control.transcription_lgr import get_lgr_derivatives
+
+    tr, x, p, _ = _eigen_axis_stationary_point(_about_z([10.0, 20.0, 30.0], 150.0))
+    got = second_order_check(tr.N, tr.degree, x, p)
+    ref = _dense_second_order(tr.N, tr.degree, x, p)
+    _assert_second_order_agrees(got, ref, x)
+    assert got["negative"] == 2
+    fun = get_lgr_derivatives(tr.N, tr.degree)
+    A = np.array(fun(x, p, np.zeros(fun.size1_out(1)))[1])[:-1]
+    for v in got["directions"].T:
+        assert np.max(np.abs(A @ v)) <= 1e-10 * np.max(np.abs(v))
+
+
+def test_second_order_check_with_a_flat_symmetry_generator():
+    """A disk (I1 = I2) slewing 150 deg about its symmetry axis leaves the eigen-axis, so its
+    optima are a family (rotations about the axis): one flat generator."""
+    from solvers.core.case import Case
+    from solvers.optimal_control.optimum import (OptimumOptions, _symmetry_generator,
+                                                 second_order_check, solve_optimum,
+                                                 symmetry_axes)
+    from solvers.optimal_control.problem import scaled_parameters
+    from solvers.optimal_control.transcription_lgr import get_lgr
+
+    half = np.radians(150.0) / 2
+    case = Case.build("disk-z", [10.0, 10.0, 19.8], 60.0, 1.0, [0, 0, 0, 1], [0, 0, 0],
+                      [0, 0, np.sin(half), np.cos(half)], wT=[0, 0, 0])
+    options = OptimumOptions(refine=False, second_transcription=False)
+    res = solve_optimum(case, options)
+    sol = res.search_solution
+    tr = get_lgr(sol["N"], options.degree, options.ipopt_options())
+    qT = sol["sign"] * case.qT
+    p = scaled_parameters(case.inertia, case.momentum_bias, case.duration, case.q0, case.w0,
+                          qT, case.wT)[0]
+    generators = [_symmetry_generator(tr, sol["x"], a, case.q0)
+                  for a in symmetry_axes(case, qT, case.wT)]
+    got = second_order_check(tr.N, tr.degree, sol["x"], p, generators)
+    ref = _dense_second_order(tr.N, tr.degree, sol["x"], p, generators)
+    _assert_second_order_agrees(got, ref, sol["x"])
+    assert got["symmetric"] == 1 and got["min_eig_transverse"] > 1e-3 * got["max_eig"]
+    assert abs(got["min_eig"]) <= 1e-8 * got["max_eig"]  # the flat direction
+
+
+def test_second_order_check_with_an_active_norm_bound():
+    from solvers.core.attitude import quat_from_rotvec
+    from solvers.core.case import Case
+    from solvers.optimal_control.optimum import second_order_check
+
+    inertia, phi, T = 1000.0, np.radians(120.0), 60.0
+    axis = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    m = 0.8 * 6 * inertia * phi / T**2  # 80% of the unbounded peak (analytic): active
+    case = Case.build("sphere", [inertia] * 3, T, 1.0, [0, 0, 0, 1.0], np.zeros(3),
+                      quat_from_rotvec(axis * phi), wT=np.zeros(3), max_torque=m)
+    N, d, x, p, bound = _search_point(case)
+    got = second_order_check(N, d, x, p, bound=bound)
+    ref = _dense_second_order(N, d, x, p, bound=bound)
+    _assert_second_order_agrees(got, ref, x)
+    assert got["active_bounds"] > 0 and got["negative"] == 0

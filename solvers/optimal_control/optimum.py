@@ -743,9 +743,39 @@ def _active_bound_rows(N, degree, x, bound):
 
 
 def _second_order_check(N, degree, x, p, generators, bound=None):
-    from scipy.linalg import eigh
+    # The reduced Hessian is formed in the control coordinates: the feasible directions are
+    # Z = basis Zu, basis = [dS/dU; I] (the linearised dynamics) and Zu an orthonormal basis of
+    # the null space of the reduced terminal (and active bound) rows. Its eigenvalues in an
+    # orthonormal basis of range(Z) are those of the pencil (Z^T H Z, Z^T Z), and with
+    # Hu = basis^T H basis, Gu = basis^T basis = I + dS/dU^T dS/dU both are Zu^T (.) Zu: the
+    # products with the long (n, .) matrices are done once on the control columns, and Zu is
+    # applied as a few Householder reflectors instead of as a dense matrix.
+    from scipy.linalg import eigh, lapack
     from scipy.sparse import csc_matrix, vstack
     from scipy.sparse.linalg import splu
+
+    def complement_basis(V):
+        # Householder QR of V (n, r), full column rank: Q = [Q_1 Q_2] orthogonal, Q_2 an
+        # orthonormal basis of the complement of range(V); kept as LAPACK's r reflectors,
+        # which cost O(r n^2) on an (n, n) matrix (a dense Q_2 would cost O(n^3))
+        qr, tau, _, info = lapack.dgeqrf(np.asarray(V, dtype=float))
+        if info != 0:  # pragma: no cover - LAPACK argument error
+            raise RuntimeError(f"dgeqrf failed (info {info})")
+        return qr, tau
+
+    def apply_q(reflectors, C, side="L", trans="N"):
+        # Q C, Q^T C (side "L") or C Q, C Q^T (side "R")
+        qr, tau = reflectors
+        C = np.asfortranarray(C, dtype=float)
+        lwork = max(1, 64 * (C.shape[1] if side == "L" else C.shape[0]))
+        out, _, info = lapack.dormqr(side, trans, qr, tau, C, lwork)
+        if info != 0:  # pragma: no cover - LAPACK argument error
+            raise RuntimeError(f"dormqr failed (info {info})")
+        return out
+
+    def on_complement(reflectors, M, r):
+        # Q_2^T M Q_2
+        return apply_q(reflectors, apply_q(reflectors, M, "L", "T"), "R", "N")[r:, r:]
 
     fun = get_lgr_derivatives(N, degree, None if bound is None else bound.kind)
     m = fun.size1_out(1)
@@ -768,12 +798,11 @@ def _second_order_check(N, degree, x, p, generators, bound=None):
     dyn_S, dyn_U = dyn[:, :n_states].tocsc(), dyn[:, n_states:].toarray()
     lu = splu(dyn_S)
     sens = -lu.solve(dyn_U)  # dS/dU, (n_states, n_controls)
-    basis = np.vstack([sens, np.eye(dyn_U.shape[1])])  # directions satisfying the dynamics
-    term_red = term @ basis  # (6, n_controls)
-    _, sv, vt = np.linalg.svd(term_red)
-    rank = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300)))
-    Zu = vt[rank:].T
-    Z = basis @ Zu  # a basis of the null space of A (not orthonormal)
+    n_controls = sens.shape[1]
+    term_red = term[:, :n_states] @ sens + term[:, n_states:]  # term @ basis
+    _, sv, vt = np.linalg.svd(term_red, full_matrices=False)
+    rank = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300))) if sv.size else 0
+    reflectors = complement_basis(vt[:rank].T) if rank else None
     if active.size:
         # many active rows per interval make A A^T singular: dense least squares
         lam = np.linalg.lstsq(A.T.toarray(), -grad, rcond=None)[0]
@@ -786,11 +815,32 @@ def _second_order_check(N, degree, x, p, generators, bound=None):
     lam_all[n_base + active] = lam[n_base - 1:]
     H = fun(x, p, lam_all)[2]
     H = csc_matrix(H.sparse())
-    # generalised problem with the Gram matrix: the eigenvalues are those of the reduced
-    # Hessian in an orthonormal basis of the null space (Euclidean metric of x)
-    eig, vec = eigh(Z.T @ (H @ Z), Z.T @ Z)
+    H_basis = H @ np.vstack([sens, np.eye(n_controls)])  # H @ basis (H is very sparse)
+    Hu = sens.T @ H_basis[:n_states] + H_basis[n_states:]
+    Gu = sens.T @ sens
+    Gu[np.diag_indices(n_controls)] += 1.0
+    if rank:
+        Hr = on_complement(reflectors, Hu, rank)
+        Gr = on_complement(reflectors, Gu, rank)
+    else:
+        Hr, Gr = Hu, Gu
+    # eigenvalues only: the eigenvectors are needed for the directions of a saddle
+    eig = eigh(Hr, Gr, eigvals_only=True, driver="gv")
     scale = max(abs(eig[-1]), 1e-300)
     negative = int(np.sum(eig < -1e-8 * scale))
+
+    def to_x(coords):
+        # null-space coordinates (columns) to decision-vector directions Z @ coords
+        du = coords
+        if rank:
+            du = apply_q(reflectors, np.vstack([np.zeros((rank, coords.shape[1])), coords]))
+        return np.vstack([sens @ du, du])
+
+    if negative:
+        _, vec = eigh(Hr, Gr, subset_by_index=[0, negative - 1])
+        directions = to_x(vec)
+    else:
+        directions = np.zeros((x.size, 0))
     extra = {}
     flat = []
     for gen in generators:
@@ -804,14 +854,20 @@ def _second_order_check(N, degree, x, p, generators, bound=None):
             flat.append(gen / norm)
     if generators:
         # eigenvalues of the reduced Hessian on the complement of the symmetry directions:
-        # project the generators out of the null-space basis (Gram-weighted)
-        Zc = Z
+        # project the generators out of the null-space basis (Gram-weighted); without a flat
+        # generator that is the whole null space, whose eigenvalues are known
+        eig_c = eig
         if flat:
             G = np.array(flat).T
-            coef = np.linalg.lstsq(Z, G, rcond=None)[0]  # generators in the basis Z
-            Qc, _ = np.linalg.qr(coef, mode="complete")
-            Zc = Z @ Qc[:, len(flat):]
-        eig_c = eigh(Zc.T @ (H @ Zc), Zc.T @ Zc, eigvals_only=True)
+            # generators in the basis Z: least squares Z c = G by its normal equations,
+            # Z^T Z c = Z^T G (Z^T Z = Gr >= I is well conditioned)
+            ZtG = sens.T @ G[:n_states] + G[n_states:]
+            if rank:
+                ZtG = apply_q(reflectors, ZtG, "L", "T")[rank:]
+            coef = np.linalg.solve(Gr, ZtG)
+            within = complement_basis(coef)
+            eig_c = eigh(on_complement(within, Hr, len(flat)),
+                         on_complement(within, Gr, len(flat)), eigvals_only=True)
         extra = {"symmetric": len(flat), "min_eig_transverse": float(eig_c[0])}
     if bound is not None:
         extra["active_bounds"] = int(active.size)
@@ -819,7 +875,9 @@ def _second_order_check(N, degree, x, p, generators, bound=None):
                                          if active.size else None)
     return {"stationarity": float(np.max(np.abs(residual))), "min_eig": float(eig[0]),
             "max_eig": float(eig[-1]), "negative": negative, **extra,
-            "directions": Z @ vec[:, :negative]}
+            "directions": directions}
+
+
 def constraint_violation(g, lbg, ubg) -> float:
     """Largest violation of ``lbg <= g <= ubg``, relative to ``max(1, |bound|)``.
 
