@@ -205,7 +205,7 @@ class OptimumOptions:
         IPOPT's ``mumps_permuting_scaling`` of every NLP (0: none; IPOPT's default is 7, an
         automatic choice). The NLPs are solved in scaled variables, so the permuting scaling
         buys no accuracy here, while it costs most of the factorisation time of the
-        Hermite-Simpson NLP (``slewbench bench`` reports the figures).
+        Hermite-Simpson NLP (README, "Performance").
     mu_init_unbounded : float or None
         IPOPT's initial barrier parameter ``mu_init`` of the NLPs without a control bound (see
         :func:`solvers.optimal_control.transcription_lgr.nlp_ipopt_options`: their one
