@@ -121,3 +121,31 @@ def test_control_bound_scaling():
     assert np.allclose(box.utilisation(U), [1.0, 0.5])
     assert np.allclose(norm.utilisation(np.array([[0.6 * norm.norm], [0.8 * norm.norm], [0]])),
                        [1.0])
+
+
+@pytest.mark.parametrize("kind", ["box", "norm"])
+def test_both_transcriptions_fill_exactly_their_bound_rows(kind):
+    # counted by hand: the bound rows are 3 (box) or 1 (norm) per point where the bound is
+    # held: the 10 d + 1 uniform points of each LGR interval (bound_points) and every node and
+    # midpoint of Hermite-Simpson (2 N + 1); every row before them keeps the bounds the NLP
+    # was built with
+    from solvers.optimal_control.optimum import OptimumOptions
+    from solvers.optimal_control.transcription_hs import get_hs
+    from solvers.optimal_control.transcription_lgr import get_lgr
+
+    _, scale = SlewParameters.scaled(INERTIA, BIAS, T, [0, 0, 0, 1], np.zeros(3),
+                                     [0, 0, 0, 1], np.zeros(3))
+    bound = ControlBound.from_actuator(
+        ActuatorLimit.from_value(0.3 if kind == "norm" else [0.1, 0.2, 0.3]), scale)
+    ipopt = OptimumOptions().ipopt_options()
+    per_column = 3 if kind == "box" else 1
+    N, d = 4, 5
+    for nlp, columns in ((get_lgr(N, d, ipopt, bound_kind=kind), N * (10 * d + 1)),
+                         (get_hs(N, ipopt, kind), 2 * N + 1)):
+        n_rows = per_column * columns
+        assert nlp.lbg.size == nlp.n_base_constraints + n_rows
+        lbg, ubg = nlp.constraint_bounds(bound)
+        low, high = bound.row_limits(n_rows)
+        assert np.array_equal(lbg[-n_rows:], low) and np.array_equal(ubg[-n_rows:], high)
+        assert np.array_equal(lbg[:-n_rows], nlp.lbg[:-n_rows])
+        assert np.array_equal(ubg[:-n_rows], nlp.ubg[:-n_rows])

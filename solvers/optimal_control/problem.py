@@ -336,16 +336,16 @@ class ControlBound:
         return np.max(np.abs(U) / np.asarray(self.box, dtype=float)[:, None], axis=0)
 
 
-def with_bound_rows(lbg, ubg, n_rows: int, nlp_bound_kind, bound: "ControlBound | None"):
-    """Copies of an NLP's constraint bounds with its last ``n_rows`` (the control-bound rows)
-    set for a case's bound (:meth:`ControlBound.row_limits`).
+def with_bound_rows(lbg, ubg, n_base: int, nlp_bound_kind, bound: "ControlBound | None"):
+    """Copies of an NLP's constraint bounds with its control-bound rows (every row after the
+    first ``n_base``) set for a case's bound (:meth:`ControlBound.row_limits`).
 
     Parameters
     ----------
     lbg, ubg : ndarray
         The NLP's constraint bounds.
-    n_rows : int
-        Its control-bound rows (at the end).
+    n_base : int
+        Its rows before the control-bound rows (dynamics, boundary conditions, sign).
     nlp_bound_kind : str or None
         The bound kind the NLP was built for.
     bound : ControlBound or None
@@ -359,6 +359,7 @@ def with_bound_rows(lbg, ubg, n_rows: int, nlp_bound_kind, bound: "ControlBound 
     if kind != nlp_bound_kind:
         raise ValueError(f"this NLP has bound kind {nlp_bound_kind!r}, the case {kind!r}")
     lbg, ubg = np.array(lbg, dtype=float), np.array(ubg, dtype=float)
+    n_rows = lbg.size - int(n_base)
     if bound is not None and n_rows:
         lbg[-n_rows:], ubg[-n_rows:] = bound.row_limits(n_rows)
     return lbg, ubg

@@ -61,6 +61,11 @@ class HSTranscription:
     ubg: np.ndarray
     bound_kind: str | None = None
 
+    @property
+    def n_base_constraints(self) -> int:
+        """Rows of the constraints without the control bound: ``14 N + 14``."""
+        return 14 * self.N + 14
+
     def constraint_bounds(self, bound: ControlBound | None):
         """``(lbg, ubg)`` of this NLP for a case's control bound.
 
@@ -74,9 +79,8 @@ class HSTranscription:
         lbg, ubg : ndarray
             Copies of :attr:`lbg`, :attr:`ubg` with the control-bound rows filled in.
         """
-        n = 2 * self.N + 1
-        rows = {None: 0, "box": 3 * n, "norm": n}[self.bound_kind]
-        return with_bound_rows(self.lbg, self.ubg, rows, self.bound_kind, bound)
+        return with_bound_rows(self.lbg, self.ubg, self.n_base_constraints, self.bound_kind,
+                               bound)
 
     def times(self) -> np.ndarray:
         """Scaled times of the state and control columns.

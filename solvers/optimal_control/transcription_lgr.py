@@ -170,8 +170,8 @@ class LGRTranscription:
         lbg, ubg : ndarray
             Copies of :attr:`lbg`, :attr:`ubg` with the control-bound rows filled in.
         """
-        return with_bound_rows(self.lbg, self.ubg, self.lbg.size - self.n_base_constraints,
-                               self.bound_kind, bound)
+        return with_bound_rows(self.lbg, self.ubg, self.n_base_constraints, self.bound_kind,
+                               bound)
 
     @property
     def n_state_nodes(self) -> int:
