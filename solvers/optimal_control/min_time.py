@@ -74,7 +74,7 @@ from ..core.attitude import eigen_angle, quat_conjugate, quat_multiply
 from ..core.dynamics import angular_acceleration, quat_derivative
 from ..core.jsonsafe import json_safe
 from .problem import (N_PARAMETERS, ControlBound, SlewParameters, Scale, dynamics_function,
-                      initial_conditions, norm_bound_constraint, terminal_conditions)
+                      control_bound_rows, initial_conditions, terminal_conditions)
 from .transcription_lgr import radau_data
 
 __all__ = ["MinTimeOptions", "MinTimeResult", "solve_min_time", "MIN_TIME_STATUSES",
@@ -358,7 +358,7 @@ def _collocation_solver(N, d, kind, tol, max_iter):
     lbg = np.concatenate([np.zeros(n_eq), [0.0]])
     ubg = np.concatenate([np.zeros(n_eq), [np.inf]])
     if kind == "norm":
-        g.append(ca.vertcat(*[norm_bound_constraint(u[:, j]) for j in range(n_ctrl)]))
+        g.append(control_bound_rows(u, "norm"))
         lbg = np.concatenate([lbg, np.full(n_ctrl, -np.inf)])
         ubg = np.concatenate([ubg, np.ones(n_ctrl)])
     x = ca.vertcat(s, ca.vec(X), ca.vec(u))

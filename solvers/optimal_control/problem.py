@@ -74,7 +74,8 @@ __all__ = ["STATE_SIZE", "CONTROL_SIZE", "PARAMETER_LAYOUT", "N_PARAMETERS", "Sl
            "Scale", "ControlBound", "quat_product", "kinematics", "euler_residual",
            "rate_derivative", "state_derivative", "dynamics_residual", "dynamics_function",
            "initial_conditions", "terminal_conditions", "running_cost",
-           "norm_bound_constraint", "scaled_parameters", "with_bound_rows"]
+           "norm_bound_constraint", "control_bound_rows", "scaled_parameters",
+           "with_bound_rows"]
 
 #: Rows of the scaled state ``S``: quaternion ``[x, y, z, w]`` (4), then ``W = T_ref omega`` (3).
 STATE_SIZE = 7
@@ -605,6 +606,36 @@ def norm_bound_constraint(U):
     casadi expression, scalar
     """
     return ca.dot(U, U)
+
+
+def control_bound_rows(U, bound_kind):
+    """The control-bound constraint rows at the control columns ``U``, in the row order of
+    :meth:`ControlBound.row_limits`: a box bound's rows are the three torque components of each
+    column in turn, a norm bound's rows :func:`norm_bound_constraint` of each column.
+
+    Parameters
+    ----------
+    U : casadi SX or MX, shape (3, n)
+        Scaled torques (body axes), one column per point where the bound is held.
+    bound_kind : str
+        ``"box"`` or ``"norm"``.
+
+    Returns
+    -------
+    casadi expression, shape (3 n, 1) for a box, (n, 1) for a norm bound
+
+    Raises
+    ------
+    ValueError
+        For any other ``bound_kind``.
+    """
+    if bound_kind == "box":
+        return ca.vec(U)
+    if bound_kind == "norm":
+        u = ca.SX.sym("u", CONTROL_SIZE)
+        column = ca.Function("norm_bound", [u], [norm_bound_constraint(u)])
+        return ca.vec(column.map(U.shape[1], "serial")(U))
+    raise ValueError(f"bound_kind must be None, 'box' or 'norm', got {bound_kind!r}")
 
 
 def scaled_parameters(inertia, bias, duration, q0, w0, qT_signed, wT):

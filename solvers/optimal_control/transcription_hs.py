@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from .problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, ControlBound, SlewParameters,
-                      initial_conditions, norm_bound_constraint, running_cost, state_derivative,
+                      control_bound_rows, initial_conditions, running_cost, state_derivative,
                       terminal_conditions, with_bound_rows)
 from .transcription_lgr import nlp_ipopt_options
 
@@ -164,14 +164,8 @@ def _build(N: int, ipopt_options: dict, bound_kind: str | None = None,
     terminal, sign = terminal_conditions(S[:, -1], prm)
     parts = [initial_conditions(S[:, 0], prm), ca.vec(defects), terminal, sign]
     n_base = sum(part.shape[0] for part in parts)
-    if bound_kind == "box":
-        parts.append(ca.vec(U))
-    elif bound_kind == "norm":
-        u = ca.SX.sym("u", CONTROL_SIZE)
-        column = ca.Function("hs_norm_bound", [u], [norm_bound_constraint(u)])
-        parts.append(ca.vec(column.map(n, "serial")(U)))
-    elif bound_kind is not None:
-        raise ValueError(f"bound_kind must be None, 'box' or 'norm', got {bound_kind!r}")
+    if bound_kind is not None:
+        parts.append(control_bound_rows(U, bound_kind))
     g = ca.vertcat(*parts)
     lbg = np.zeros(g.shape[0])
     ubg = np.zeros(g.shape[0])

@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from .problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, ControlBound, SlewParameters,
-                      dynamics_residual, initial_conditions, norm_bound_constraint, running_cost,
+                      control_bound_rows, dynamics_residual, initial_conditions, running_cost,
                       scaled_parameters, terminal_conditions, with_bound_rows)
 
 __all__ = ["LGRTranscription", "get_lgr", "get_lgr_derivatives", "lagrange_basis_matrix",
@@ -387,13 +387,7 @@ def _nlp_expressions(N: int, d: int, mapped: bool, bound_kind: str | None = None
     if bound_kind is not None:
         # the torque polynomial at the bound points: U(s_j) = sum_r l_r(s_j) U_r
         U_at = ca.mtimes(Uk, ca.DM(lagrange_basis_matrix(tau, bound_points(d)).T))
-        if bound_kind == "box":
-            outputs.append(ca.vec(U_at))
-        elif bound_kind == "norm":
-            outputs.append(ca.vertcat(*[norm_bound_constraint(U_at[:, j])
-                                        for j in range(U_at.shape[1])]))
-        else:
-            raise ValueError(f"bound_kind must be None, 'box' or 'norm', got {bound_kind!r}")
+        outputs.append(control_bound_rows(U_at, bound_kind))
     interval = ca.Function("lgr_interval", [Sk, Uk, ps], outputs)
 
     # Fully expanded SX for the meshes the global search solves many times (fast evaluation);

@@ -194,7 +194,7 @@ class AdaptiveIntegrator:
                 events = []
             sol = solve_ivp(rhs, (t, t1), y, method="DOP853", rtol=self.rtol, atol=self.atol,
                             dense_output=True, events=events or None)
-            if events and self._missed_arc(sol, loads, watched, alive):
+            if events and self._missed_arc(sol, loads, watched):
                 # a bound was crossed twice within one step (events see step ends only):
                 # again with steps no longer than the history spacing
                 sol = solve_ivp(rhs, (t, t1), y, method="DOP853", rtol=self.rtol,
@@ -211,9 +211,8 @@ class AdaptiveIntegrator:
             t, y = t_end, sol.y[:, -1]
         return pieces, saturated_time
 
-
     @staticmethod
-    def _missed_arc(sol, loads, watched, alive):
+    def _missed_arc(sol, loads, watched):
         """Whether some bound is on different sides at the midpoints of the piece's steps."""
         if len(sol.t) < 3:
             return False
