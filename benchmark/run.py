@@ -47,8 +47,8 @@ from solvers.simulators.simulate import SimulationOptions, simulate
 from .errors import exception_text
 from .io import provenance, write_csv, write_json
 
-__all__ = ["RunOptions", "simulate_or_error", "run_case", "run_cases", "write_run", "case_csv_rows", "family_optima",
-           "family_starts"]
+__all__ = ["RunOptions", "simulate_or_error", "run_case", "run_cases", "write_run", "case_csv_rows",
+           "family_optima", "family_starts"]
 
 
 @dataclasses.dataclass(frozen=True)

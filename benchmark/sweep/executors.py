@@ -19,7 +19,7 @@ import dataclasses
 import os
 from collections import deque
 
-from ..errors import InputError
+from ..errors import InputError, exception_text
 from . import worker
 
 __all__ = ["Task", "LocalExecutor", "DaskExecutor", "core_count", "DIED_TWICE"]
@@ -132,7 +132,7 @@ class LocalExecutor:
                             self._drop(pool)
                         continue
                     except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
-                        yield task, None, worker.error_text(exc)
+                        yield task, None, exception_text(exc)
                         continue
                     yield task, outcomes, None
         finally:
@@ -219,7 +219,7 @@ class DaskExecutor:
                         yield task, None, DIED_TWICE
                     continue
                 except Exception as exc:  # noqa: BLE001
-                    yield task, None, worker.error_text(exc)
+                    yield task, None, exception_text(exc)
                     continue
                 yield task, outcomes, None
         finally:

@@ -17,7 +17,7 @@ import time
 from ..errors import exception_text
 from ..io import json_safe
 
-__all__ = ["simulate_laws", "simulator_id", "evaluate_task", "ignore_sigint", "error_text"]
+__all__ = ["simulate_laws", "simulator_id", "evaluate_task", "ignore_sigint"]
 
 
 def _batch_simulator():
@@ -73,12 +73,6 @@ def simulate_laws(cases, law, options, histories=False):
     return out
 
 
-def error_text(exc) -> str:
-    """``"Type: message (file, line N, in function)"`` of an exception, as failure rows
-    record it (:func:`benchmark.errors.exception_text`)."""
-    return exception_text(exc)
-
-
 def ignore_sigint():
     """Worker initializer: the sweep process handles interrupts; die with it (Linux)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -116,9 +110,9 @@ def evaluate_task(items, options):
             laws = {law: sims[law][j].metrics() for law in options.laws
                     if not isinstance(sims[law][j], BaseException)}
             outcomes.append({"index": index, "status": "error" if errors else "done",
-                             "message": "; ".join(error_text(e) for e in errors),
+                             "message": "; ".join(exception_text(e) for e in errors),
                              "laws": laws, "optimum": None, "seconds": per_case,
-                             "law_errors": {law: error_text(sims[law][j])
+                             "law_errors": {law: exception_text(sims[law][j])
                                             for law in options.laws
                                             if isinstance(sims[law][j], BaseException)},
                              "simulator": simulator_id()["simulator"]})
@@ -139,7 +133,7 @@ def evaluate_task(items, options):
                              simulations={law: sims[law][j] for law in options.laws},
                              optima=optima[j])["entry"]
         except Exception as exc:  # noqa: BLE001 - a row, the sweep goes on
-            outcomes.append({"index": index, "status": "error", "message": error_text(exc),
+            outcomes.append({"index": index, "status": "error", "message": exception_text(exc),
                              "laws": {}, "optimum": None,
                              "seconds": time.perf_counter() - started})
             continue
