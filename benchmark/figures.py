@@ -645,8 +645,6 @@ def torque_limit_figure(study):
                     "no optimum solved (--no-optimum)")
             ax.text(0.5, 0.5, text,
                     transform=ax.transAxes, ha="center", va="center", color="0.4")
-        elif yscale == "symlog":
-            ax.set_yscale("symlog", linthresh=1.0)
         elif yscale == "log":
             positive = [y for law in laws for y in series(law, key, scale)[1] if y > 0]
             if positive:
