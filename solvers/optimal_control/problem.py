@@ -57,8 +57,9 @@ control: a box ``-b_i T_ref^2 / I_c <= U_i <= b_i T_ref^2 / I_c`` (three rows pe
 norm bound ``U.U <= (m T_ref^2 / I_c)^2`` (one row per point, :func:`norm_bound_constraint`).
 A transcription chooses the points where it holds them (the LGR one: wherever the reported
 torque is sampled, not only at the collocation points, since a torque polynomial bounded at its
-nodes can exceed the bound between them) and fills the rows' limits per case with
-:func:`with_bound_rows`, so the NLP is built once per bound kind.
+nodes can exceed the bound between them), builds the rows there with
+:func:`control_bound_rows` and fills their limits per case with :func:`with_bound_rows`, so
+the NLP is built once per bound kind.
 """
 
 from __future__ import annotations
