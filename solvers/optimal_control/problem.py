@@ -76,7 +76,7 @@ __all__ = ["STATE_SIZE", "CONTROL_SIZE", "PARAMETER_LAYOUT", "N_PARAMETERS", "Sl
            "rate_derivative", "state_derivative", "dynamics_residual", "dynamics_function",
            "initial_conditions", "terminal_conditions", "running_cost",
            "norm_bound_constraint", "control_bound_rows", "scaled_parameters",
-           "with_bound_rows"]
+           "with_bound_rows", "ConstraintBoundsMixin"]
 
 #: Rows of the scaled state ``S``: quaternion ``[x, y, z, w]`` (4), then ``W = T_ref omega`` (3).
 STATE_SIZE = 7
@@ -336,6 +336,32 @@ class ControlBound:
         if self.kind == "norm":
             return np.linalg.norm(U, axis=0) / self.norm
         return np.max(np.abs(U) / np.asarray(self.box, dtype=float)[:, None], axis=0)
+
+
+class ConstraintBoundsMixin:
+    """``constraint_bounds`` of a built NLP of the slew: its ``lbg``, ``ubg`` with the
+    control-bound rows (every row after ``n_base_constraints``) filled in for a case.
+
+    The transcriptions (:mod:`solvers.optimal_control.transcription_lgr`,
+    :mod:`solvers.optimal_control.transcription_hs`) mix it in; each gives ``lbg``, ``ubg``,
+    ``bound_kind`` and its own ``n_base_constraints``.
+    """
+
+    def constraint_bounds(self, bound: "ControlBound | None"):
+        """``(lbg, ubg)`` of this NLP for a case's control bound.
+
+        Parameters
+        ----------
+        bound : ControlBound or None
+            The scaled bound (its kind must be the NLP's ``bound_kind``).
+
+        Returns
+        -------
+        lbg, ubg : ndarray
+            Copies of ``lbg``, ``ubg`` with the control-bound rows filled in.
+        """
+        return with_bound_rows(self.lbg, self.ubg, self.n_base_constraints, self.bound_kind,
+                               bound)
 
 
 def with_bound_rows(lbg, ubg, n_base: int, nlp_bound_kind, bound: "ControlBound | None"):

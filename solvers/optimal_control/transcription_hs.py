@@ -17,16 +17,16 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from .problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, ControlBound, SlewParameters,
-                      control_bound_rows, initial_conditions, running_cost, state_derivative,
-                      terminal_conditions, with_bound_rows)
+from .problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, ConstraintBoundsMixin,
+                      SlewParameters, control_bound_rows, initial_conditions, running_cost,
+                      state_derivative, terminal_conditions)
 from .transcription_lgr import nlp_ipopt_options
 
 __all__ = ["HSTranscription", "get_hs"]
 
 
 @dataclasses.dataclass
-class HSTranscription:
+class HSTranscription(ConstraintBoundsMixin):
     """Built Hermite-Simpson NLP. Decision vector: states (7, 2N+1) then controls (3, 2N+1),
     column-major, at scaled times ``tau_i = i / (2N)`` (even i: nodes, odd i: midpoints).
 
@@ -65,22 +65,6 @@ class HSTranscription:
     def n_base_constraints(self) -> int:
         """Rows of the constraints without the control bound: ``14 N + 14``."""
         return 14 * self.N + 14
-
-    def constraint_bounds(self, bound: ControlBound | None):
-        """``(lbg, ubg)`` of this NLP for a case's control bound.
-
-        Parameters
-        ----------
-        bound : ControlBound or None
-            The scaled bound (its kind must be the NLP's ``bound_kind``).
-
-        Returns
-        -------
-        lbg, ubg : ndarray
-            Copies of :attr:`lbg`, :attr:`ubg` with the control-bound rows filled in.
-        """
-        return with_bound_rows(self.lbg, self.ubg, self.n_base_constraints, self.bound_kind,
-                               bound)
 
     def times(self) -> np.ndarray:
         """Scaled times of the state and control columns.

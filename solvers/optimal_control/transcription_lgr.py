@@ -37,9 +37,9 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from .problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, ControlBound, SlewParameters,
-                      control_bound_rows, dynamics_residual, initial_conditions, running_cost,
-                      scaled_parameters, terminal_conditions, with_bound_rows)
+from .problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, ConstraintBoundsMixin,
+                      SlewParameters, control_bound_rows, dynamics_residual, initial_conditions,
+                      running_cost, scaled_parameters, terminal_conditions)
 
 __all__ = ["LGRTranscription", "get_lgr", "get_lgr_derivatives", "lagrange_basis_matrix",
            "scaled_parameters", "radau_data", "DENSE_SAMPLES_PER_NODE", "bound_points",
@@ -103,7 +103,7 @@ def lagrange_basis_matrix(nodes, x):
 
 
 @dataclasses.dataclass
-class LGRTranscription:
+class LGRTranscription(ConstraintBoundsMixin):
     """One built LGR NLP (mesh ``N`` intervals, degree ``d``) and the helpers to use it.
 
     Decision vector layout: states ``S`` (7, N d + 1) column-major (state node ``k d + j`` is
@@ -156,22 +156,6 @@ class LGRTranscription:
     def n_base_constraints(self) -> int:
         """Rows of the constraints without the control bound: ``7 (N d + 1) + 7``."""
         return 7 * self.n_state_nodes + 7
-
-    def constraint_bounds(self, bound: ControlBound | None):
-        """``(lbg, ubg)`` of this NLP for a case's control bound.
-
-        Parameters
-        ----------
-        bound : ControlBound or None
-            The scaled bound (its kind must be the NLP's ``bound_kind``).
-
-        Returns
-        -------
-        lbg, ubg : ndarray
-            Copies of :attr:`lbg`, :attr:`ubg` with the control-bound rows filled in.
-        """
-        return with_bound_rows(self.lbg, self.ubg, self.n_base_constraints, self.bound_kind,
-                               bound)
 
     @property
     def n_state_nodes(self) -> int:
