@@ -7,33 +7,10 @@ with status 2. Everything else that goes wrong is a bug and keeps its traceback.
 from __future__ import annotations
 
 import os
-import traceback
+
+from solvers.core.errors import exception_text
 
 __all__ = ["InputError", "exception_text"]
-
-
-def exception_text(exc: BaseException) -> str:
-    """``"Type: message (file, line N, in function)"``: a failure recorded as a result.
-
-    Used where an exception becomes a row of a result instead of a traceback (a law that
-    raises in ``run``, a failed case of a sweep): the innermost frame tells the author of a
-    plug-in where to look.
-
-    Parameters
-    ----------
-    exc : BaseException
-        The exception (with its traceback, if it was raised).
-
-    Returns
-    -------
-    str
-    """
-    text = f"{type(exc).__name__}: {exc}"
-    frames = traceback.extract_tb(exc.__traceback__)
-    if frames:
-        last = frames[-1]
-        text += f" ({os.path.basename(last.filename)}, line {last.lineno}, in {last.name})"
-    return text
 
 
 class InputError(Exception):

@@ -519,6 +519,48 @@ CAPTIONS = {
 }
 
 
+def history_figure(outcome, laws=None):
+    """Time histories of one case: torque norm, angle to the target and rate error, per law.
+
+    Parameters
+    ----------
+    outcome : dict
+        One outcome of :func:`benchmark.run.run_case` (``"case"``, ``"laws"``, ``"optimum"``).
+    laws : sequence of str, optional
+        The laws to draw (default every law that ran ``"ok"``, and the optimum when solved).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels against t (s): ``|M|`` (N m), the eigen-angle between q(t) and qT (deg,
+        log scale) and ``|w(t) - wT|`` (deg/s, body axes).
+    """
+    case = outcome["case"]
+    curves = _trajectories(outcome)
+    if laws is not None:
+        missing = [name for name in laws if name not in curves]
+        if missing:
+            raise KeyError(f"no history of {missing} on {case.name} (have {sorted(curves)})")
+        curves = {name: curves[name] for name in laws}
+    fig, axes = _figure(3, 1, size=(7.0, 7.5), sharex=True)
+    ax_m, ax_e, ax_w = axes[:, 0]
+    for name, (t, q, w, M) in curves.items():
+        style = dict(_STYLE[name])
+        style["label"] = name
+        ax_m.plot(t, np.linalg.norm(M, axis=1), **style)
+        ax_e.semilogy(t, np.maximum(np.degrees(eigen_angle(q, case.qT)), 1e-12), **style)
+        ax_w.plot(t, np.degrees(np.linalg.norm(w - case.wT, axis=1)), **style)
+    ax_m.set_ylabel("torque |M| [N m]")
+    ax_e.set_ylabel("angle to qT [deg]")
+    ax_w.set_ylabel("rate error |w - wT| [deg/s]")
+    ax_w.set_xlabel("t [s]")
+    ax_m.set_title(f"{case.name}: time histories")
+    ax_m.legend(loc="best", fontsize="small")
+    for ax in axes[:, 0]:
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
 def caption(name, claims):
     """REPORT.md caption of figure ``name``: case, clock, the claims it tests and their verdicts."""
     case, clock, sources = CAPTIONS.get(name, ("-", "-", ()))

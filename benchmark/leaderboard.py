@@ -55,10 +55,12 @@ def add_parser(subparsers, add_common=None):
                     "law the median, 90th percentile and worst gap and gap_matched and the "
                     "failures, over all cases and per category. Rerun the same command to "
                     "resume.")
-    p.add_argument("--laws", default=None,
-                   help="comma-separated laws (built-in names, entry-point names, module:Class "
-                        "or path/to/file.py:Class); default every registered law: the "
-                        "built-ins and the installed slewbench.laws plug-ins")
+    from .cli_options import add_law_options
+
+    add_law_options(p, None, "comma-separated laws (built-in names, entry-point names, "
+                             "module:Class or path/to/file.py:Class); default every registered "
+                             "law: the built-ins and the installed slewbench.laws plug-ins that "
+                             "load (one that does not is skipped with a warning)")
     p.add_argument("--cases", default="library",
                    help="'library' (cases/library, the default) or a directory holding case "
                         "files and a reference.csv of the same columns")
@@ -74,18 +76,24 @@ def add_parser(subparsers, add_common=None):
 
 
 def _cmd_leaderboard(args):
-    from solvers.laws import available_laws
+    from solvers.laws import registered_laws
 
     from .cli_options import parse_laws
     from .library import LIBRARY_DIR, load_library
     from .sweep.command import executor_from_args
     from .sweep.orchestrate import Terminated
 
-    laws = parse_laws(args.laws if args.laws is not None else ",".join(available_laws()))
+    laws = args.laws
+    if laws is None:  # every law that loads; a broken plug-in nobody named is only a warning
+        laws = registered_laws(on_broken=lambda m: print(f"warning: {m}", file=sys.stderr))
+    laws = parse_laws(laws, args.law_option)
     directory = LIBRARY_DIR if args.cases == "library" else Path(args.cases)
+    if not directory.exists():
+        raise InputError(f"no such directory {args.cases!r} (give 'library' or a directory of "
+                         f"case files with a reference.csv)", field="--cases")
     if not directory.is_dir():
-        raise InputError("expected 'library' or a library directory", path=args.cases,
-                         field="--cases")
+        raise InputError(f"{args.cases!r} is not a directory (give 'library' or a directory of "
+                         f"case files with a reference.csv)", field="--cases")
     names = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
     entries = load_library(directory, names)
     executor, cache_dir = executor_from_args(args)
@@ -133,8 +141,9 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
     ----------
     entries : list of LibraryEntry
         From :func:`benchmark.library.load_library` (verified against the reference table).
-    laws : sequence of str
-        Law specs accepted by :func:`solvers.laws.get_law`.
+    laws : sequence
+        The laws: :class:`solvers.laws.LawSpec` (with their options), or anything
+        :func:`solvers.laws.resolve_laws` takes.
     out_dir : path
         Output directory: the leaderboard files, and the sweep's under ``sweep/``.
     executor : LocalExecutor or DaskExecutor, optional
@@ -168,8 +177,9 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
         from .library import reference_options
 
         optimum = reference_options()
-    options = RunOptions(laws=tuple(laws), simulation=SimulationOptions(), optimum=optimum,
+    options = RunOptions(laws=laws, simulation=SimulationOptions(), optimum=optimum,
                          matched_gap=resolve_optimum, curvature_audit=False)
+    laws = options.law_names
     library_dir = Path(library_dir or entries[0].path.parent)
     spec = _library_spec(entries, laws, options, library_dir)
     out = Path(out_dir)
@@ -184,7 +194,9 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
     board = {**provenance(), "library": {**spec.source, "directory": str(library_dir),
                                          "reference_code_versions": sorted(
                                              {e.row["code_version"] for e in entries})},
-             "laws": _law_classes(laws), "options": options.as_dict(),
+             "laws": [{"law": s.name, "class": s.class_path, "source": s.source,
+                       "options": dict(s.options)} for s in options.laws],
+             "options": options.as_dict(),
              "options_sha256": summary["options_sha256"], "resolve_optimum": resolve_optimum,
              "simulator": summary["simulator"], "complete": summary["complete"],
              "total": summary["total"], "done": summary["done"], "failed": summary["failed"],
@@ -204,13 +216,6 @@ def _part_versions(parts_dir, entries, opt_hash):
         if part is not None:
             versions.add(f"slewbench {part.get('version')} git {part.get('git_commit')}")
     return sorted(versions)
-
-
-def _law_classes(laws):
-    from solvers.laws import get_law
-
-    return [{"law": law, "class": f"{get_law(law).__module__}.{get_law(law).__qualname__}"}
-            for law in laws]
 
 
 def _float(text):

@@ -40,7 +40,7 @@ import numpy as np
 
 from solvers.core.attitude import eigen_angle
 from solvers.core.gap import cost_floor, relative_gap
-from solvers.laws import DEFAULT_LAWS, get_law
+from solvers.laws import DEFAULT_LAWS, LawSpec, LawSpecError, resolve_laws
 from solvers.simulators.loop import SimulationResult
 from solvers.simulators.simulate import SimulationOptions, simulate
 
@@ -53,7 +53,12 @@ __all__ = ["RunOptions", "simulate_or_error", "run_case", "run_cases", "write_ru
 
 @dataclasses.dataclass(frozen=True)
 class RunOptions:
-    """What to run. ``optimum=None`` skips the optimal solver (``--no-optimum``)."""
+    """What to run. ``optimum=None`` skips the optimal solver (``--no-optimum``).
+
+    ``laws`` is a tuple of :class:`solvers.laws.LawSpec` (each law with its options); names,
+    specs or classes given instead are resolved on construction
+    (:func:`solvers.laws.resolve_laws`), so an unknown law or option fails before any work.
+    """
 
     laws: tuple = DEFAULT_LAWS
     simulation: SimulationOptions = SimulationOptions()
@@ -62,9 +67,20 @@ class RunOptions:
     matched_gap: bool = True
     curvature_audit: bool = True
 
+    def __post_init__(self):
+        laws = self.laws
+        if not (isinstance(laws, tuple) and all(isinstance(s, LawSpec) for s in laws)):
+            object.__setattr__(self, "laws", resolve_laws(laws))
+
+    @property
+    def law_names(self) -> tuple:
+        """The laws' registry names, in order (their keys in every result)."""
+        return tuple(spec.name for spec in self.laws)
+
     def as_dict(self) -> dict:
         return {
-            "laws": list(self.laws),
+            "laws": list(self.law_names),
+            "law_specs": [spec.as_dict() for spec in self.laws],
             "simulation": self.simulation.as_dict(),
             "optimum": None if self.optimum is None else self.optimum.as_dict(),
             "matched_gap": self.matched_gap,
@@ -84,8 +100,8 @@ def simulate_or_error(case, law, options: SimulationOptions) -> SimulationResult
     ----------
     case : Case
         The slew.
-    law : str
-        A law spec accepted by :func:`solvers.laws.get_law`.
+    law : LawSpec
+        The law and its options (:func:`solvers.laws.resolve_law`).
     options : SimulationOptions
         Integrator and noise options.
 
@@ -96,9 +112,11 @@ def simulate_or_error(case, law, options: SimulationOptions) -> SimulationResult
     started = time.perf_counter()
     try:
         return simulate(case, law, options)
+    except LawSpecError:
+        raise  # input, not a result: the front end reports it as such
     except Exception as exc:  # noqa: BLE001 - a law's failure is a result of that law
-        return SimulationResult(law=law, status="error",
-                                message=f"the law raised {exception_text(exc)}",
+        return SimulationResult(law=law.name, status="error",
+                                message=f"{law.name} raised {exception_text(exc)}",
                                 options={"simulation": options.as_dict()},
                                 seconds=time.perf_counter() - started)
 
@@ -212,7 +230,8 @@ def family_optima(cases, simulations, options: RunOptions) -> list:
     """
     from solvers.optimal_control.optimum import solve_optimum_family
 
-    warm, matched = family_starts(simulations, len(cases), options.laws, options.matched_gap)
+    warm, matched = family_starts(simulations, len(cases), options.law_names,
+                                  options.matched_gap)
     try:
         return solve_optimum_family(cases, options.optimum, warm_starts=warm, matched=matched)
     except Exception:  # noqa: BLE001 - run_case then solves each case on its own and reports
@@ -244,14 +263,12 @@ def run_case(case, options: RunOptions, simulations=None, optima=None) -> dict:
     Returns a dict with the JSON entry (``"entry"``), the simulation results (``"laws"``) and
     the optimum result objects (``"optimum"``, ``"matched"``) for the CSV writers.
     """
-    for name in options.laws:
-        get_law(name)  # unknown names fail before any work is done
     started = time.perf_counter()
     if simulations is None:
-        sims = {name: simulate_or_error(case, name, options.simulation)
-                for name in options.laws}
+        sims = {spec.name: simulate_or_error(case, spec, options.simulation)
+                for spec in options.laws}
     else:
-        sims = {name: simulations[name] for name in options.laws}
+        sims = {name: simulations[name] for name in options.law_names}
     entry = {
         "name": case.name,
         "case_sha256": case.sha256,

@@ -7,6 +7,10 @@ nothing else; ``[grid]`` and ``[random]`` are mutually exclusive, exactly one is
     description = "..."              # optional
     laws = ["lagrange", "osculating"]   # optional, default these two; also "osculating-fd",
                                      # plug-in entry-point names and "module:Class" specs
+    # or, with options, one table per law instead of the array (in this order):
+    # [laws.lagrange]
+    # [laws.osculating-fd]
+    # order = 1                      # an option of the law (its constructor's keyword)
 
     [options]                        # optional table
     optimum = true                   # solve the certified optimum and the gaps (default true)
@@ -195,20 +199,34 @@ class _SpecReader(TomlReader):
                          path=None if self.path is None else str(self.path))
 
     def laws(self, value):
-        from solvers.laws import get_law
+        """``laws = [...]`` (names or specs) or ``[laws.NAME]`` tables of options."""
+        from solvers.laws import LawSpecError, resolve_law
 
-        if not isinstance(value, list) or not value:
-            raise self.error("laws", f"expected a non-empty array of law names, got "
-                                     f"{_kind(value)}")
-        for i, name in enumerate(value):
-            self.string(name, f"laws[{i}]")
+        if isinstance(value, dict) and value:
+            items = []
+            for name, opts in value.items():
+                if not isinstance(opts, dict):
+                    raise self.error(f"laws.{name}", f"expected a table of the law's options "
+                                                     f"([laws.{name}]), got {_kind(opts)}")
+                items.append((name, opts, f"laws.{name}"))
+        elif isinstance(value, list) and value:
+            items = [(self.string(name, f"laws[{i}]"), {}, f"laws[{i}]")
+                     for i, name in enumerate(value)]
+        else:
+            raise self.error("laws", f"expected a non-empty array of law names or [laws.NAME] "
+                                     f"tables, got {_kind(value)}")
+        specs, fields = [], {}
+        for law, opts, field in items:
             try:
-                get_law(name)
-            except ValueError as exc:
-                raise self.error(f"laws[{i}]", str(exc)) from None
-        if len(set(value)) != len(value):
-            raise self.error("laws", f"duplicate law names in {value}")
-        return tuple(value)
+                spec = resolve_law(law, opts)
+            except LawSpecError as exc:
+                raise self.error(field, str(exc)) from None
+            if spec.name in fields:
+                raise self.error(field, f"resolves to the law name {spec.name!r}, as "
+                                        f"{fields[spec.name]} does")
+            fields[spec.name] = field
+            specs.append(spec)
+        return tuple(specs)
 
     def options(self, value, laws):
         from solvers.simulators.simulate import SimulationOptions

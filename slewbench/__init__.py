@@ -9,22 +9,25 @@ instead of files::
     print(result.table_markdown())
     h = result.history("lagrange")            # t [s], q, w [rad/s], M [N m], ...
     print(h["t"][-1], result.records[0]["laws"]["lagrange"]["J_M"])
+    fig = slewbench.plot(result)              # torque, angle and rate error against time
+
+A law of your own enters as a class (or a spec string), with options as a dict::
+
+    result = slewbench.run("paper-1", laws=[MyLaw, "lagrange"],
+                           law_options={"my-law": {"gain": 12.0}})
+    result = slewbench.run("paper-1", laws={MyLaw: {"gain": 12.0}, "lagrange": {}})
 
 Conventions (``docs/conventions.md``): quaternions ``[x, y, z, w]`` scalar last, inertial to
 body; body rates in body axes. Histories are in SI units and radians (rad/s, N m); the records
 follow ``summary.json`` (degrees and deg/s where the key says so, J_M in N^2 m^2 s).
-Bad input raises :class:`benchmark.errors.InputError` naming the field, as the command line
-reports it.
+Bad input raises :class:`benchmark.errors.InputError` naming the argument (``laws``,
+``law_options``, ``noise_arcsec``...), as the command line names its flags.
 """
 
-from __future__ import annotations
+from benchmark.errors import InputError
+from solvers import __version__
 
-import argparse
-from pathlib import Path
-
-__all__ = ["load_case", "run", "Result", "InputError"]
-
-from benchmark.errors import InputError  # noqa: E402  (re-exported)
+__all__ = ["load_case", "run", "plot", "Result", "InputError", "__version__"]
 
 
 def load_case(case=None, **parameters):
@@ -91,19 +94,26 @@ class Result:
 
         return format_markdown(self.summary)
 
-    def history(self, law, case=None):
-        """Time history of ``law`` (or ``"optimum"``) on ``case`` (the first one by default).
-
-        Returns a dict of numpy arrays: ``t`` (n,) s, ``q`` (n, 4), ``w`` (n, 3) rad/s,
-        ``M`` (n, 3) N m and, for the laws, ``w_dot`` and (lagrange) ``w_des``, ``w_dot_des``.
-        """
-        import numpy as np
-
+    def outcome(self, case=None):
+        """The raw outcome of ``case`` (a name; the first case by default)."""
         names = [o["case"].name for o in self.outcomes]
         name = names[0] if case is None else case
         if name not in names:
             raise KeyError(f"no case {name!r}; run had {names}")
-        outcome = self.outcomes[names.index(name)]
+        return self.outcomes[names.index(name)]
+
+    def history(self, law, case=None):
+        """Time history of ``law`` (or ``"optimum"``) on ``case`` (the first one by default).
+
+        ``law`` is the law's name in the results (its registry name), or the class or spec
+        given to :func:`run`. Returns a dict of numpy arrays: ``t`` (n,) s, ``q`` (n, 4),
+        ``w`` (n, 3) rad/s, ``M`` (n, 3) N m and, for the laws, ``w_dot`` and (lagrange)
+        ``w_des``, ``w_dot_des``.
+        """
+        import numpy as np
+
+        outcome = self.outcome(case)
+        law = _law_name(law)
         if law == "optimum":
             opt = outcome.get("optimum")
             if opt is None or not getattr(opt, "trajectory", None):
@@ -114,26 +124,47 @@ class Result:
         return dict(outcome["laws"][law].history)
 
 
+def _law_name(law):
+    if isinstance(law, str) and (law == "optimum" or ":" not in law):
+        return law
+    from solvers.laws import resolve_law
+
+    return resolve_law(law).name
+
+
 def run(cases, laws="lagrange,osculating", optimum=True, max_solve_seconds=None,
-        noise_arcsec=0.0, seed=0, cache_dir=None, no_cache=False):
+        noise_arcsec=0.0, seed=0, cache_dir=None, no_cache=False, law_options=None):
     """Run laws (and the certified optimum) on one or more cases, as ``slewbench run`` does.
 
     Parameters
     ----------
     cases : case or list of cases
         Anything :func:`load_case` accepts, or a list of them.
-    laws : str or sequence of str
-        Law names (``"lagrange,osculating"`` or ``["lagrange"]``), as ``--laws``.
+    laws : str, sequence or dict
+        ``"lagrange,osculating"``; a sequence of names, specs (``"mypkg.laws:MyLaw"``) and law
+        classes (``[MyLaw, "lagrange"]``, used as given: a class redefined in a notebook is the
+        new one); or ``{law: {option: value}}``.
     optimum : bool
         Solve the optimum and the gaps (``--no-optimum`` when False).
     max_solve_seconds, noise_arcsec, seed, cache_dir, no_cache
         As the command-line options of the same names; the cache defaults to the command
         line's (``$SLEWBENCH_CACHE`` or ``~/.cache/slewbench/optima``).
+    law_options : dict, optional
+        ``{law name: {option: value}}`` (the law's registry name, e.g. ``"osculating-fd"``),
+        as ``--law-option``; recorded in the results.
 
     Returns
     -------
     Result
+
+    Raises
+    ------
+    InputError
+        Naming the argument: an unknown law or option, two laws of one name, a bad value.
     """
+    from argparse import Namespace
+    from pathlib import Path
+
     from benchmark.cli_options import run_options
     from benchmark.io import json_safe, provenance
     from benchmark.run import run_case
@@ -141,13 +172,44 @@ def run(cases, laws="lagrange,osculating", optimum=True, max_solve_seconds=None,
     if isinstance(cases, (str, Path, dict)) or not hasattr(cases, "__iter__"):
         cases = [cases]
     loaded = [load_case(c) for c in cases]
-    if not isinstance(laws, str):
-        laws = ",".join(laws)
-    args = argparse.Namespace(laws=laws, no_optimum=not optimum,
-                              max_solve_seconds=max_solve_seconds, noise_arcsec=noise_arcsec,
-                              seed=seed, cache_dir=cache_dir, no_cache=no_cache)
-    options = run_options(args)
+    if law_options is not None and not (isinstance(law_options, dict) and all(
+            isinstance(v, dict) for v in law_options.values())):
+        raise InputError("expected {law name: {option: value}}", field="law_options")
+    args = Namespace(laws=laws, law_option=law_options or {}, no_optimum=not optimum,
+                     max_solve_seconds=max_solve_seconds, noise_arcsec=noise_arcsec,
+                     seed=seed, cache_dir=cache_dir, no_cache=no_cache)
+    options = run_options(args, flag=lambda name: name + "s" if name == "law_option" else name)
     outcomes = [run_case(case, options) for case in loaded]
     summary = {**provenance(), "options": options.as_dict(),
                "cases": json_safe([o["entry"] for o in outcomes])}
     return Result(summary, outcomes)
+
+
+def plot(result, case=None, laws=None, path=None):
+    """Time histories of one case of a :func:`run` result: torque, angle and rate error.
+
+    Parameters
+    ----------
+    result : Result
+        What :func:`run` returned.
+    case : str, optional
+        The case's name (default the first case).
+    laws : sequence, optional
+        Names (or classes) of the laws to draw, ``"optimum"`` included; default every law that
+        ran ``"ok"`` and the optimum when it was solved.
+    path : str or os.PathLike, optional
+        Also save the figure there (the format from the suffix: ``.png``, ``.pdf``, ``.svg``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels against t (s): ``|M|`` (N m), the eigen-angle between q(t) and qT (deg)
+        and ``|w(t) - wT|`` (deg/s, body axes).
+    """
+    from benchmark.figures import history_figure
+
+    names = None if laws is None else [_law_name(law) for law in laws]
+    fig = history_figure(result.outcome(case), names)
+    if path is not None:
+        fig.savefig(path, dpi=110)
+    return fig

@@ -56,8 +56,15 @@ def test_load_case_by_name_path_dict_and_keywords():
 
 
 def test_bad_input_names_the_field():
-    with pytest.raises(slewbench.InputError, match="--laws"):
+    """The API names its own arguments, never a command-line flag."""
+    with pytest.raises(slewbench.InputError, match="^laws: unknown law 'no-such-law'"):
         slewbench.run("paper-1", laws="no-such-law", optimum=False)
+    with pytest.raises(slewbench.InputError, match="^law_options: law 'lagrange': unknown "
+                                                   "option 'gain'; it takes no options"):
+        slewbench.run("paper-1", laws="lagrange", optimum=False,
+                      law_options={"lagrange": {"gain": 1.0}})
+    with pytest.raises(slewbench.InputError, match="^noise_arcsec: must be >= 0"):
+        slewbench.run("paper-1", laws="lagrange", optimum=False, noise_arcsec=-1.0)
     with pytest.raises(slewbench.InputError):
         slewbench.load_case({"name": "x"})
 
@@ -73,3 +80,17 @@ def test_run_matches_run_case_and_returns_histories():
     with pytest.raises(KeyError):
         result.history("optimum")
     assert [r["law"] for r in result.table()] == ["lagrange"]
+
+
+def test_import_from_the_folder_that_holds_a_clone_named_slewbench(tmp_path):
+    """Run from the parent of a clone named ``slewbench``, ``import slewbench`` must find this
+    package, not the clone as an empty namespace package (the editable install is a path
+    entry, pyproject.toml's package-dir)."""
+    import subprocess
+    import sys
+
+    (tmp_path / "slewbench").mkdir()  # the clone, as Python sees it: a folder, no __init__
+    proc = subprocess.run([sys.executable, "-c", "import slewbench; print(slewbench.run)"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("<function run")

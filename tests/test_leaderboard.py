@@ -22,6 +22,7 @@ from solvers.core.gap import cost_floor, relative_gap
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE_SRC = ROOT / "examples" / "plugin-law" / "src"
 SPEC = "slewbench_example_laws.pd:EigenAxisPD"
+NAME = "eigenaxis-pd"  # SPEC's registry name (its class attribute ``name``): the results' key
 # two short library cases: 40 and 60 samples
 CASES = ("lib-analytic-principal-08", "lib-agile-01")
 
@@ -30,7 +31,7 @@ CASES = ("lib-analytic-principal-08", "lib-agile-01")
 def example_on_path(monkeypatch):
     monkeypatch.syspath_prepend(str(EXAMPLE_SRC))
     monkeypatch.setenv("PYTHONPATH", f"{EXAMPLE_SRC}:{ROOT}")
-    monkeypatch.setattr(laws_module, "_LOADED", {})
+    monkeypatch.setattr(laws_module.registry, "_ENTRY_POINTS_LOADED", {})
 
 
 def _leaderboard(out, laws, cases=CASES, extra=()):
@@ -55,7 +56,7 @@ def test_plugin_law_gets_the_J_M_of_run_and_gaps_against_the_table(example_on_pa
         entry = entries[record["case"]]
         assert record["case_sha256"] == entry.case.sha256 == run[record["case"]]["case_sha256"]
         assert record["J_star"] == entry.J_star
-        for law in (SPEC, "lagrange"):
+        for law in (NAME, "lagrange"):
             mine, theirs = record["laws"][law], run[record["case"]]["laws"][law]
             assert mine["status"] == theirs["status"] == "ok"
             # run: the adaptive reference simulator; leaderboard: the batched one (1e-8)
@@ -64,7 +65,7 @@ def test_plugin_law_gets_the_J_M_of_run_and_gaps_against_the_table(example_on_pa
                                   cost_floor(entry.case.inertia, entry.case.duration))
             assert mine["gap"] == pytest.approx(gap, rel=1e-6, abs=1e-9)
     # the tables: every law over all cases, and per category
-    assert {g["law"] for g in board["ranking"]} == {"lagrange", SPEC}
+    assert {g["law"] for g in board["ranking"]} == {"lagrange", NAME}
     for g in board["ranking"]:
         gaps = sorted(c["laws"][g["law"]]["gap"] for c in board["cases"])
         assert g["gap"]["worst"] == pytest.approx(gaps[-1])
@@ -73,7 +74,8 @@ def test_plugin_law_gets_the_J_M_of_run_and_gaps_against_the_table(example_on_pa
     # categories in library order, each with every law
     assert [g["group"] for g in board["by_category"]] == ["analytic-principal"] * 2 + ["agile"] * 2
     # provenance: code version, options, the reference table's hash
-    assert board["git_commit"] and board["options"]["laws"] == ["lagrange", SPEC]
+    assert board["git_commit"] and board["options"]["laws"] == ["lagrange", NAME]
+    assert [entry["source"] for entry in board["laws"]] == ["lagrange", SPEC]
     assert board["computed_by"] == [f"slewbench {board['version']} git {board['git_commit']}"]
     assert len(board["library"]["reference_sha256"]) == 64
     text = (tmp_path / "board" / "leaderboard.md").read_text()

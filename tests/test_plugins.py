@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 import solvers.laws as laws_module
+import solvers.laws.registry as registry_module
 from benchmark.cli import main
 from benchmark.sweep import LocalExecutor, read_results_csv, run_sweep
 from benchmark.sweep_spec import load_spec
@@ -25,6 +26,7 @@ from solvers.laws import LawSpecError, get_law
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE_SRC = ROOT / "examples" / "plugin-law" / "src"
 SPEC = "slewbench_example_laws.pd:EigenAxisPD"
+NAME = "eigenaxis-pd"  # the registry name of SPEC: the class's ``name``
 PATH_SPEC = f"{EXAMPLE_SRC / 'slewbench_example_laws' / 'pd.py'}:EigenAxisPD"
 
 
@@ -32,7 +34,7 @@ PATH_SPEC = f"{EXAMPLE_SRC / 'slewbench_example_laws' / 'pd.py'}:EigenAxisPD"
 def example_on_path(monkeypatch):
     monkeypatch.syspath_prepend(str(EXAMPLE_SRC))
     monkeypatch.setenv("PYTHONPATH", f"{EXAMPLE_SRC}:{ROOT}")
-    monkeypatch.setattr(laws_module, "_LOADED", {})
+    monkeypatch.setattr(registry_module, "_ENTRY_POINTS_LOADED", {})
     return EXAMPLE_SRC
 
 
@@ -76,8 +78,7 @@ def test_bad_specs_are_one_line_errors(example_on_path, spec, expected):
     assert spec in message
 
 
-def test_a_law_missing_a_method_is_named(tmp_path, monkeypatch):
-    monkeypatch.setattr(laws_module, "_LOADED", {})
+def test_a_law_missing_a_method_is_named(tmp_path):
     plugin = tmp_path / "half_law.py"
     plugin.write_text("from solvers.laws import SlewLaw\n\n"
                       "class HalfLaw(SlewLaw):\n"
@@ -120,7 +121,7 @@ def test_example_runs_through_run_and_a_batched_sweep_with_the_same_J_M(example_
     assert code == 0
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     run_J = {law: m["J_M"] for law, m in summary["cases"][0]["laws"].items()}
-    assert set(run_J) == {SPEC, "osculating-fd"}
+    assert set(run_J) == {NAME, "osculating-fd"}
     spec = tmp_path / "plugin.toml"
     spec.write_text(f'name = "plugin"\nlaws = ["{SPEC}", "osculating-fd"]\n'
                     '[options]\noptimum = false\n'
@@ -154,8 +155,10 @@ def test_the_simulators_hold_no_law_specific_branch():
                         f"{rel}:{node.lineno} compares with a law name"
             if isinstance(node, ast.ImportFrom) and node.module:
                 # no law module: neither "from ..laws import lagrange" nor "from ..laws.x ..."
+                # (the contract, laws.base, and the registry, laws.registry, are not laws)
                 module = node.module.removeprefix("solvers.")
-                assert not module.startswith("laws."), f"{rel} imports {node.module}"
+                assert not module.startswith("laws.") or module in (
+                    "laws.base", "laws.registry"), f"{rel} imports {node.module}"
                 if module == "laws":
                     assert not {a.name for a in node.names} & {"lagrange", "osculating",
                                                                "osculating_fd"}, rel
@@ -230,5 +233,7 @@ def test_a_law_that_raises_is_a_result_of_that_law(tmp_path, capsys):
     assert "Traceback" not in out.out + out.err
     assert "gain table exhausted (raising.py, line 16, in update)" in out.out
     laws = json.loads((tmp_path / "out" / "summary.json").read_text())["cases"][0]["laws"]
-    assert laws[spec]["status"] == "error" and laws[spec]["J_M"] is None
+    assert laws["raising"]["status"] == "error" and laws["raising"]["J_M"] is None
+    assert laws["raising"]["message"] == ("raising raised RuntimeError: gain table exhausted "
+                                          "(raising.py, line 16, in update)")
     assert laws["osculating"]["status"] == "ok" and laws["osculating"]["J_M"] > 0

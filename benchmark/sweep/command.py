@@ -24,6 +24,9 @@ def add_parser(subparsers, add_common=None):
                     "command to resume an interrupted sweep.")
     p.add_argument("spec", help="sweep spec file (TOML)")
     p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--law-option", action="append", default=[], metavar="LAW.KEY=VALUE",
+                   help="an option of one of the spec's laws, the value in TOML (repeatable; "
+                        "over the spec's [laws.NAME] tables): e.g. osculating-fd.order=1")
     add_execution_arguments(p)
     p.set_defaults(func=_cmd_sweep)
     return p
@@ -60,6 +63,13 @@ def _cmd_sweep(args):
     from ..sweep_spec import load_spec
 
     spec = load_spec(args.spec)
+    if args.law_option:
+        import dataclasses
+
+        from ..cli_options import parse_laws
+
+        laws = parse_laws(spec.options.laws, args.law_option)
+        spec = dataclasses.replace(spec, options=dataclasses.replace(spec.options, laws=laws))
     executor, cache_dir = executor_from_args(args)
     try:
         summary = run_sweep(spec, args.out, executor=executor,

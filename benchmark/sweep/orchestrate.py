@@ -181,7 +181,7 @@ def _chunk_size(n_todo, workers, options):
 
 
 def _write_outputs(spec, out, parts, options, opt_hash, prov, executor):
-    laws = list(options.laws)
+    laws = list(options.law_names)
     parameters = list(spec.parameters)
     rows = []
     for index in sorted(parts):

@@ -47,15 +47,19 @@ def simulate_laws(cases, law, options, histories=False):
     Uses ``solvers.simulators.batch.simulate_batch`` (all cases at once) when it is installed, else
     :func:`solvers.simulators.simulate.simulate` per case; never a mix, so a case's numbers do not depend
     on how the sweep was chunked. Returns a list with a
-    :class:`~solvers.simulators.simulate.SimulationResult` or the exception raised, per case (an
-    exception in one case must not cost the others their results). ``histories=True`` keeps
-    the time histories (the optimum's warm starts need them).
+    :class:`~solvers.simulators.simulate.SimulationResult` or the exception raised, per case.
+    A law that raises or breaks the contract on one case of a batch errors the whole batch
+    (``status = "error"``, the law is shared): the batch is then run again one case at a time,
+    so that the other cases keep their results. ``histories=True`` keeps the time histories
+    (the optimum's warm starts need them).
     """
     cases = list(cases)
     batch = _batch_simulator()
     if batch is not None:
         try:
-            return list(batch(cases, law, options, histories=histories))
+            results = list(batch(cases, law, options, histories=histories))
+            if len(cases) == 1 or all(r.status != "error" for r in results):
+                return results
         except Exception as exc:  # noqa: BLE001 - isolate the failing case: one at a time
             if len(cases) == 1:
                 return [exc]
@@ -102,35 +106,36 @@ def evaluate_task(items, options):
     if options.optimum is None:
         started = time.perf_counter()
         cases = [case for _, case in items]
-        sims = {law: simulate_laws(cases, law, options.simulation) for law in options.laws}
+        sims = {spec.name: simulate_laws(cases, spec, options.simulation)
+                for spec in options.laws}
         per_case = (time.perf_counter() - started) / max(1, len(cases))
         for j, (index, _) in enumerate(items):
-            errors = [sims[law][j] for law in options.laws
+            errors = [sims[law][j] for law in options.law_names
                       if isinstance(sims[law][j], BaseException)]
-            laws = {law: sims[law][j].metrics() for law in options.laws
+            laws = {law: sims[law][j].metrics() for law in options.law_names
                     if not isinstance(sims[law][j], BaseException)}
             outcomes.append({"index": index, "status": "error" if errors else "done",
                              "message": "; ".join(exception_text(e) for e in errors),
                              "laws": laws, "optimum": None, "seconds": per_case,
                              "law_errors": {law: exception_text(sims[law][j])
-                                            for law in options.laws
+                                            for law in options.law_names
                                             if isinstance(sims[law][j], BaseException)},
                              "simulator": simulator_id()["simulator"]})
         return json_safe(outcomes)
     from ..run import family_optima, run_case
 
     cases = [case for _, case in items]
-    sims = {law: simulate_laws(cases, law, options.simulation, histories=True)
-            for law in options.laws}
+    sims = {spec.name: simulate_laws(cases, spec, options.simulation, histories=True)
+            for spec in options.laws}
     optima = family_optima(cases, sims, options)
     for j, (index, case) in enumerate(items):
         started = time.perf_counter()
         try:
-            for law in options.laws:
+            for law in options.law_names:
                 if isinstance(sims[law][j], BaseException):
                     raise sims[law][j]
             entry = run_case(case, options,
-                             simulations={law: sims[law][j] for law in options.laws},
+                             simulations={law: sims[law][j] for law in options.law_names},
                              optima=optima[j])["entry"]
         except Exception as exc:  # noqa: BLE001 - a row, the sweep goes on
             outcomes.append({"index": index, "status": "error", "message": exception_text(exc),

@@ -16,6 +16,7 @@ from scipy.optimize import least_squares
 from .attitude import _cross, quat_multiply, quat_normalize, relative_rotvec
 
 __all__ = [
+    "TargetMotion",
     "angular_acceleration",
     "quat_derivative",
     "rigid_body_rhs_1d",
@@ -231,6 +232,84 @@ def propagate_torque_free(q, omega, inertia, bias, duration):
         raise RuntimeError(f"torque-free propagation failed: {sol.message}")
     y = sol.y[:, -1]
     return quat_normalize(y[:4]), y[4:]
+
+
+class TargetMotion:
+    """The target's own torque-free motion: where a moving target is at every time.
+
+    A case's target is a state at T, ``(qT, wT)``; with ``wT != 0`` it is a motion, not an
+    attitude. The motion used throughout slewbench is the torque-free one of the same body
+    through ``(qT, wT)`` at T: it reaches ``qT_next`` at ``T + dt`` (the error after T is
+    measured against it), and, run backwards, it says where the target "is" at any time
+    before T. A feedback law that tracks this motion (attitude error to ``q_target(t)``, rate
+    error to ``w_target(t)``) arrives at ``(qT, wT)`` when its errors vanish; one that
+    regulates to the fixed attitude ``qT`` does not reach a moving target.
+
+    Each case's motion is integrated once (DOP853, the tolerances of
+    :func:`propagate_torque_free`) over ``[t_start, T + dt]`` with dense output, so a call
+    costs an interpolation per case.
+
+    Parameters
+    ----------
+    cases : CaseBatch
+        The cases (``qT``, ``wT``, ``inertia``, ``momentum_bias``, ``duration``,
+        ``sample_period``).
+    t_start : float, optional
+        First time needed (s, default 0).
+
+    Examples
+    --------
+    In a law's constructor ``self.target = TargetMotion(self.cases)``; in its command
+    ``q_ref, w_ref, w_dot_ref = self.target(t)``; at ``t = T`` this is ``(qT, wT, ...)``.
+    """
+
+    def __init__(self, cases, t_start=0.0):
+        T, dt = float(cases.duration), float(cases.sample_period)
+        self.t_start, self.t_end = float(t_start), T + dt
+        self._inertia = np.asarray(cases.inertia, dtype=float)
+        self._inertia_inv = np.asarray(cases.inertia_inv, dtype=float)
+        self._bias = np.asarray(cases.momentum_bias, dtype=float)
+        self._pieces = []
+        for i in range(cases.n):
+            rhs = _coast_rhs(self._inertia[i], self._inertia_inv[i], self._bias[i])
+            y0 = np.concatenate([quat_normalize(cases.qT[i]), np.asarray(cases.wT[i], float)])
+            spans = [(T, self.t_start), (T, self.t_end)]
+            sols = [solve_ivp(rhs, span, y0, method="DOP853", rtol=_COAST_RTOL,
+                              atol=_COAST_ATOL, dense_output=True) if span[0] != span[1]
+                    else None for span in spans]
+            self._pieces.append((y0, sols))
+        self._T = T
+
+    def __call__(self, t):
+        """The target's attitude, body rate and body acceleration at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s) in ``[t_start, T + dt]``.
+
+        Returns
+        -------
+        q : ndarray, shape (n, 4)
+            Unit attitude ``[x, y, z, w]``, inertial to the target's body axes.
+        w : ndarray, shape (n, 3)
+            Body rate (rad/s, target body axes).
+        w_dot : ndarray, shape (n, 3)
+            Body acceleration of the torque-free motion (rad/s^2, target body axes).
+        """
+        t = float(t)
+        if not self.t_start - 1e-9 <= t <= self.t_end + 1e-9:
+            raise ValueError(f"t = {t:.6g} s is outside [{self.t_start:.6g}, "
+                             f"{self.t_end:.6g}] s")
+        states = []
+        for y0, (before, after) in self._pieces:
+            sol = before if t < self._T else after
+            states.append(y0 if sol is None or t == self._T else sol.sol(t))
+        y = np.array(states)
+        q, w = quat_normalize(y[:, :4]), y[:, 4:7]
+        w_dot = angular_acceleration(self._inertia, self._inertia_inv, self._bias, w,
+                                     np.zeros_like(w))
+        return q, w, w_dot
 
 
 def implied_target_rate(qT, qT_next, inertia, bias, dt):

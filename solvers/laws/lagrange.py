@@ -25,7 +25,7 @@ import numpy as np
 from ..core.attitude import accel_from_rotvec, rate_from_rotvec, relative_rotvec
 from ..core.dynamics import torque_for
 from ..core.polynomials import lagrange_tilde_basis
-from . import SlewLaw
+from .base import SlewLaw
 
 __all__ = ["LagrangeLaw", "lagrange_plan", "lagrange_command"]
 

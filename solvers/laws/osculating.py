@@ -32,7 +32,7 @@ from ..core.attitude import (
 )
 from ..core.dynamics import torque_for
 from ..core.polynomials import hermite_basis
-from . import SlewLaw, divergence_reasons
+from .base import SlewLaw, divergence_reasons
 
 __all__ = ["OsculatingLaw", "osculating_acceleration", "frozen_cubic_command"]
 

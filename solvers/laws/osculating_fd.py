@@ -50,7 +50,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.attitude import relative_rotvec, rotvec_rate_from_rate
-from . import SlewLaw
+from .base import SlewLaw
 from .osculating import DIVERGENCE_ANGLE, frozen_cubic_command
 
 __all__ = ["OsculatingFDLaw", "rate_from_attitudes"]

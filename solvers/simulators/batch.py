@@ -57,7 +57,7 @@ import numpy as np
 
 from ..core.attitude import _cross, quat_normalize
 from ..core.case import CaseBatch
-from ..laws import get_law
+from ..laws.registry import resolve_law
 from .loop import (
     ActuatedLaw,
     Segment,
@@ -362,7 +362,7 @@ def _nrm(v):
     return np.sqrt(_sq(v))
 
 
-def simulate_batch(cases, law_name="lagrange", options: SimulationOptions | None = None,
+def simulate_batch(cases, law="lagrange", options: SimulationOptions | None = None,
                    steps_per_interval: int = DEFAULT_STEPS_PER_INTERVAL,
                    terminal_resolution: float = DEFAULT_TERMINAL_RESOLUTION,
                    histories: bool = False, workers: int = 1, seeds=None,
@@ -374,8 +374,9 @@ def simulate_batch(cases, law_name="lagrange", options: SimulationOptions | None
     cases : sequence of Case
         Any mix of bodies and boundary conditions; cases with different (duration,
         sample_period) are run as separate groups.
-    law_name : str
-        A law name or spec (:func:`solvers.laws.get_law`).
+    law : str, type or LawSpec
+        A law name or spec, a law class or a :class:`~solvers.laws.registry.LawSpec`
+        (:func:`solvers.laws.resolve_law`).
     options : SimulationOptions, optional
         ``samples_per_interval`` (history / peak-torque grid), ``noise_arcsec`` and ``seed`` are
         honoured as in the reference; ``rtol``/``atol`` do not apply (fixed step).
@@ -393,16 +394,18 @@ def simulate_batch(cases, law_name="lagrange", options: SimulationOptions | None
         One measurement-noise seed per case (e.g. many noise draws of one case as one batch);
         default: every case uses ``options.seed``, as the reference does.
     **law_options
-        Passed to the law's constructor (e.g. ``terminal_margin`` for osculating).
+        The law's options (e.g. ``terminal_margin`` for osculating).
 
     Returns
     -------
     list of SimulationResult
         In the order of ``cases``; ``seconds`` is the group's wall time divided by its size and
-        ``rhs_evaluations`` is 0 (not counted).
+        ``rhs_evaluations`` is 0 (not counted). A law that raises or breaks the contract gives
+        ``status = "error"`` for every case of its group (:func:`~solvers.simulators.loop.
+        run_loop`).
     """
     options = options or SimulationOptions()
-    cls = get_law(law_name)  # reject unknown names early, listing the valid ones
+    spec = resolve_law(law, law_options)  # unknown names and options fail before any work
     cases = list(cases)
     if seeds is not None and len(list(seeds)) != len(cases):
         raise ValueError(f"seeds: expected {len(cases)} seeds (one per case), got "
@@ -410,9 +413,8 @@ def simulate_batch(cases, law_name="lagrange", options: SimulationOptions | None
     if steps_per_interval < 1:
         raise ValueError(f"steps_per_interval must be >= 1, got {steps_per_interval}")
     if workers > 1 and len(cases) > 1:
-        return _parallel(cases, law_name, options,
-                         (steps_per_interval, terminal_resolution, histories), workers,
-                         law_options, seeds)
+        return _parallel(cases, spec, options,
+                         (steps_per_interval, terminal_resolution, histories), workers, seeds)
     integrator = RK4Integrator(options.samples_per_interval, steps_per_interval,
                                terminal_resolution)
     groups: dict = {}
@@ -421,7 +423,7 @@ def simulate_batch(cases, law_name="lagrange", options: SimulationOptions | None
     out = [None] * len(cases)
     for idx in groups.values():
         batch = CaseBatch([cases[i] for i in idx])
-        res = run_loop(batch, cls(batch, **law_options), integrator, options,
+        res = run_loop(batch, spec, integrator, options,
                        seeds=None if seeds is None else [list(seeds)[i] for i in idx],
                        histories=histories)
         for i, r in zip(idx, res):
@@ -431,19 +433,18 @@ def simulate_batch(cases, law_name="lagrange", options: SimulationOptions | None
 
 
 def _chunk_worker(args):
-    cases, law_name, options, (steps, resolution, histories), law_options, seeds = args
-    return simulate_batch(cases, law_name, options, steps, resolution, histories, 1, seeds,
-                          **law_options)
+    cases, spec, options, (steps, resolution, histories), seeds = args
+    return simulate_batch(cases, spec, options, steps, resolution, histories, 1, seeds)
 
 
-def _parallel(cases, law_name, options, settings, workers, law_options, seeds):
+def _parallel(cases, spec, options, settings, workers, seeds):
     import multiprocessing as mp
 
     bounds = np.linspace(0, len(cases), workers + 1).round().astype(int)
     chunks = [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
     with ctx.Pool(len(chunks)) as pool:
-        parts = pool.map(_chunk_worker, [(cases[a:b], law_name, options, settings, law_options,
+        parts = pool.map(_chunk_worker, [(cases[a:b], spec, options, settings,
                                           None if seeds is None else list(seeds)[a:b])
                                          for a, b in chunks])
     return [r for part in parts for r in part]

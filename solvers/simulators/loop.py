@@ -63,9 +63,12 @@ from ..core.actuator import SATURATION_RTOL, saturate_torque
 from ..core.attitude import eigen_angle, quat_from_rotvec, quat_multiply, quat_normalize
 from ..core.case import CaseBatch
 from ..core.dynamics import angular_acceleration
-from ..laws import LawDiverged
+from ..core.errors import exception_text
+from ..laws.base import LawContractError, LawDiverged
+from ..laws.registry import LawSpec
 
-__all__ = ["SimulationOptions", "SimulationResult", "Segment", "ActuatedLaw", "measure_attitude",
+__all__ = ["SimulationOptions", "SimulationResult", "Segment", "GuardedLaw", "ActuatedLaw",
+           "measure_attitude",
            "run_loop", "history_grid", "time_above_zero", "ARCSEC"]
 
 ARCSEC = np.pi / (180.0 * 3600.0)
@@ -276,6 +279,186 @@ class Segment:
     saturated_time: np.ndarray | None = None
 
 
+def _what(value):
+    """How a returned value is described in a contract message."""
+    if isinstance(value, np.ndarray):
+        return f"an array of shape {value.shape}"
+    return f"a {type(value).__name__}"
+
+
+class GuardedLaw:
+    """A law as the loop sees it: everything it returns is checked where it enters the loop.
+
+    The checks of the contract (:mod:`solvers.laws.base`), written once for both simulators:
+
+    * :meth:`update_times`: a 1-d array of finite, strictly increasing times in ``[0, T)``,
+      the first 0 (once per run);
+    * :meth:`update`: ``None`` or ``n`` strings;
+    * :meth:`command`: a triple whose torque is a real float array of shape ``(n, 3)`` and
+      whose ``w_des``, ``w_dot_des`` are ``None`` or of the same shape; :meth:`feedforward`
+      the same with shape ``(n, m, 3)``.
+
+    A violation raises :class:`~solvers.laws.base.LawContractError` naming the law and the
+    method (the run's result is ``status = "error"``). A torque that is not finite is not an
+    error of the contract but a divergence of its case: its rows are replaced by zero (no NaN
+    reaches an integrator) and :attr:`nonfinite_at` keeps the first time at which each case
+    got one; the loop records the case as diverged at that time.
+
+    What the checks cost: one shape and dtype comparison per call and one sum over the
+    torque array to detect a non-finite value; the per-row test runs only when that sum is
+    not finite.
+
+    Parameters
+    ----------
+    law : SlewLaw
+        The law, constructed on the batch.
+    n : int
+        Cases in the batch.
+    duration : float
+        T (s).
+
+    Attributes
+    ----------
+    law : SlewLaw
+        The wrapped law.
+    nonfinite_at : ndarray, shape (n,)
+        First time (s) at which each case's torque was not finite, ``inf`` if never.
+    """
+
+    def __init__(self, law, n, duration):
+        self.law = law
+        self.n = n
+        self.duration = duration
+        self.nonfinite_at = np.full(n, np.inf)
+
+    def __getattr__(self, name):
+        # name, uses_rate, prior_samples, start, state_feedback, time_scale, options: the law's
+        return getattr(self.law, name)
+
+    def _fail(self, method, problem):
+        raise LawContractError(self.law.name, method, problem)
+
+    def update_times(self):
+        """The law's update times, checked (see the class docstring).
+
+        Returns
+        -------
+        ndarray, shape (m,)
+        """
+        times = self.law.update_times()
+        try:
+            arr = np.asarray(times, dtype=float)
+        except (TypeError, ValueError):
+            self._fail("update_times", f"returned {_what(times)}, expected an array of times")
+        if arr.ndim != 1 or arr.size == 0:
+            self._fail("update_times", f"returned shape {arr.shape}, expected (m,) with m >= 1")
+        if not np.all(np.isfinite(arr)):
+            self._fail("update_times", "returned non-finite times")
+        if arr[0] != 0.0:
+            self._fail("update_times", f"must start at 0, starts at {arr[0]:.6g}")
+        steps = np.diff(arr)
+        if np.any(steps <= 0):
+            k = int(np.argmax(steps <= 0))
+            self._fail("update_times", f"must be strictly increasing, got {arr[k]:.6g} then "
+                                       f"{arr[k + 1]:.6g} at index {k + 1}")
+        if arr[-1] >= self.duration:
+            self._fail("update_times", f"returned {arr[-1]:.6g}, expected times in [0, T) with "
+                                       f"T = {self.duration:.6g}")
+        return arr
+
+    def update(self, t, q_measured, w_measured=None):
+        """The law's update, its return checked: ``None`` or ``n`` strings.
+
+        Parameters
+        ----------
+        t : float
+            Update time (s).
+        q_measured : ndarray, shape (n, 4)
+            Measured attitudes, inertial to body.
+        w_measured : ndarray, shape (n, 3), optional
+            Measured body rates (rad/s) for laws with ``uses_rate``.
+
+        Returns
+        -------
+        None or list of str
+        """
+        report = self.law.update(t, q_measured, w_measured)
+        if report is None:
+            return None
+        if isinstance(report, (str, bytes)) or not hasattr(report, "__len__"):
+            self._fail("update", f"returned {_what(report)}, expected None or {self.n} strings")
+        report = list(report)
+        if len(report) != self.n or not all(isinstance(r, str) for r in report):
+            kinds = sorted({type(r).__name__ for r in report})
+            self._fail("update", f"returned {len(report)} reasons of type {', '.join(kinds)}, "
+                                 f"expected None or {self.n} strings (one per case)")
+        return report
+
+    def _array(self, method, label, value, shape):
+        if not isinstance(value, np.ndarray):
+            try:
+                value = np.asarray(value)
+            except Exception:  # noqa: BLE001 - anything that is not an array is the law's error
+                self._fail(method, f"returned {label} of type {type(value).__name__}, "
+                                   f"expected a float array of shape {shape}")
+        if value.shape != shape:
+            self._fail(method, f"returned {label} of shape {value.shape}, expected {shape}")
+        if value.dtype.kind != "f":
+            self._fail(method, f"returned {label} of dtype {value.dtype}, expected float")
+        return value
+
+    def _checked(self, method, out, shape, times):
+        if not isinstance(out, (tuple, list)) or len(out) != 3:
+            self._fail(method, f"returned {_what(out)}, expected (torque, w_des, w_dot_des)")
+        torque, w_des, w_dot_des = out
+        torque = self._array(method, "torque", torque, shape)
+        if w_des is not None:
+            w_des = self._array(method, "w_des", w_des, shape)
+        if w_dot_des is not None:
+            w_dot_des = self._array(method, "w_dot_des", w_dot_des, shape)
+        if not np.isfinite(np.sum(torque)):  # one reduction; rows only when it is not finite
+            finite = np.all(np.isfinite(torque), axis=-1)
+            if not finite.all():
+                first = (np.where(finite, np.inf, times) if finite.ndim == 1 else
+                         np.min(np.where(finite, np.inf, times[None, :]), axis=1))
+                self.nonfinite_at = np.minimum(self.nonfinite_at, first)
+                torque = np.where(finite[..., None], torque, 0.0)
+        return torque, w_des, w_dot_des
+
+    def command(self, t, q, w):
+        """The law's command, checked (torque ``(n, 3)``, float; non-finite rows zeroed).
+
+        Parameters
+        ----------
+        t : float
+            Time (s) within the current segment.
+        q, w : ndarray, shape (n, 4) and (n, 3), or None
+            True attitudes (inertial to body) and body rates (rad/s).
+
+        Returns
+        -------
+        torque, w_des, w_dot_des : ndarray, shape (n, 3)
+        """
+        return self._checked("command", self.law.command(t, q, w), (self.n, 3), t)
+
+    def feedforward(self, times):
+        """The law's feed-forward, checked (torque ``(n, m, 3)``, float).
+
+        Parameters
+        ----------
+        times : ndarray, shape (m,)
+            Times (s) within the current segment.
+
+        Returns
+        -------
+        torque, w_des, w_dot_des : ndarray, shape (n, m, 3)
+        """
+        times = np.asarray(times, dtype=float)
+        return self._checked("feedforward", self.law.feedforward(times),
+                             (self.n, len(times), 3), times)
+
+
+
 class ActuatedLaw:
     """A law seen through the actuator: its commands, saturated to the cases' torque limits.
 
@@ -378,7 +561,7 @@ class ActuatedLaw:
             :meth:`loads` of the command.
         """
         torque, w_des, w_dot_des = self.law.command(t, q, w)
-        delivered, loads = self._saturate(np.broadcast_to(torque, (self.bounds.shape[0], 3)))
+        delivered, loads = self._saturate(torque)
         return delivered, w_des, w_dot_des, loads
 
     def actuate_feedforward(self, times):
@@ -398,8 +581,7 @@ class ActuatedLaw:
             :meth:`loads` of the commands.
         """
         torque, w_des, w_dot_des = self.law.feedforward(times)
-        n, m = self.bounds.shape[0], len(np.atleast_1d(times))
-        delivered, loads = self._saturate(np.broadcast_to(torque, (n, m, 3)))
+        delivered, loads = self._saturate(torque)
         return delivered, w_des, w_dot_des, loads
 
     def command(self, t, q, w):
@@ -532,8 +714,9 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
     ----------
     cases : CaseBatch
         The cases (one duration and sample period).
-    law : SlewLaw
-        A law constructed on ``cases``.
+    law : SlewLaw or LawSpec
+        A law constructed on ``cases``, or its spec (constructed here, so that a constructor
+        that raises is a result too).
     integrator : object
         ``coast``, ``segment`` and ``options`` as described in the module docstring.
     options : SimulationOptions, optional
@@ -546,12 +729,36 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
     Returns
     -------
     list of SimulationResult
-        One per case, in order.
+        One per case, in order. A law that raises (other than
+        :class:`~solvers.laws.base.LawDiverged`) or breaks the contract
+        (:class:`GuardedLaw`) gives every case of the batch ``status = "error"`` with one line
+        naming the law and what went wrong; a non-finite torque or state diverges its case.
     """
     started = time.perf_counter()
     options = options or SimulationOptions()
     b = cases if isinstance(cases, CaseBatch) else CaseBatch(cases)
+    name = law.name
+    # the options given with a spec are recorded even when the law's options() omits them
+    given = dict(law.options) if isinstance(law, LawSpec) else {}
+    try:
+        if isinstance(law, LawSpec):
+            law = law.build(b)
+        return _run(b, law, integrator, options, seeds, histories, started, given)
+    except Exception as exc:  # noqa: BLE001 - a law's failure is a result of that law
+        if isinstance(exc, LawContractError):
+            message = str(exc)
+        else:
+            message = f"{name} raised {exception_text(exc)}"
+        seconds = (time.perf_counter() - started) / b.n
+        return [SimulationResult(law=name, status="error", message=message,
+                                 options={**options.as_dict(), **given,
+                                          **integrator.options},
+                                 seconds=seconds) for _ in range(b.n)]
+
+
+def _run(b, law, integrator, options, seeds, histories, started, given):
     n, T, dt = b.n, b.duration, b.sample_period
+    guarded = law = GuardedLaw(law, n, T)
     limited = b.has_actuator_limit
     if limited:  # the integrators get the delivered torque; without a limit nothing changes
         law = ActuatedLaw(law, b)
@@ -563,19 +770,19 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
 
     def kill(mask, t, why):
         for i in np.flatnonzero(np.asarray(mask) & alive):
-            diverged_at[i] = t
+            diverged_at[i] = t if np.ndim(t) == 0 else t[i]
             reasons[i] = why if isinstance(why, str) else why[i]
         alive[np.asarray(mask)] = False
 
     def take(report, t):
         if report is not None:
-            report = list(report)
-            if len(report) != n:
-                raise ValueError(f"law {law.name!r}: update() returned {len(report)} reasons "
-                                 f"for {n} cases")
             kill(np.array([bool(r) for r in report]), t, report)
 
-    updates = np.asarray(law.update_times(), dtype=float)
+    def nonfinite_torque():
+        kill(np.isfinite(guarded.nonfinite_at), guarded.nonfinite_at,
+             f"{law.name}.command returned a non-finite torque")
+
+    updates = law.update_times()
     ends = np.append(updates[1:], T)
     prior = int(getattr(law, "prior_samples", 0))
     if prior:
@@ -601,6 +808,7 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
         grid = history_grid(t_k, t_end, dt, options.samples_per_interval)
         seg = integrator.segment(b, law, t_k, t_end, q, w, alive.copy(), grid)
         evaluations += seg.evaluations
+        nonfinite_torque()
         kill(~seg.ok, t_k, seg.failure)
         if has_desired is None:
             has_desired = seg.w_des is not None
@@ -620,13 +828,14 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
         parts["w_dot_des"].append(nan if seg.w_dot_des is None else seg.w_dot_des)
 
     results = [SimulationResult(law=law.name, status="ok",
-                                options={**options.as_dict(), **law.options(),
+                                options={**options.as_dict(), **given, **law.options(),
                                          **integrator.options})
                for _ in range(n)]
     if alive.any():
         # the command at T itself (end of the last segment), for the peak torque and histories
         M_T, w_des_T, w_dot_des_T = law.command(T, q, w)
-        M_T = np.where(alive[:, None], np.broadcast_to(M_T, (n, 3)), 0.0)
+        nonfinite_torque()
+        M_T = np.where(alive[:, None], M_T, 0.0)
         parts["t"].append(np.array([T]))
         parts["q"].append(q[:, None])
         parts["w"].append(w[:, None])

@@ -30,7 +30,8 @@ from scipy.integrate import solve_ivp
 
 from ..core.case import CaseBatch
 from ..core.dynamics import angular_acceleration, propagate_torque_free, quat_derivative
-from ..laws import SlewLaw, get_law
+from ..laws.base import SlewLaw
+from ..laws.registry import resolve_law
 from .loop import (
     ARCSEC,
     ActuatedLaw,
@@ -133,13 +134,12 @@ class AdaptiveIntegrator:
         if law.state_feedback:
             rows = [law.command(t, q_grid[:, j], w_grid[:, j]) for j, t in enumerate(grid)]
             M, w_des, w_dot_des = (None if rows[0][i] is None else
-                                   np.stack([np.broadcast_to(r[i], (n, 3)) for r in rows],
-                                            axis=1) for i in range(3))
+                                   np.stack([r[i] for r in rows], axis=1) for i in range(3))
         else:
             M, w_des, w_dot_des = law.feedforward(grid)
         message = (failed or pieces)[0].message
         return Segment(q=end[:, :4], w=end[:, 4:7], J_M=end[:, 7], Jr=end[:, 8],
-                       q_grid=q_grid, w_grid=w_grid, M_grid=np.broadcast_to(M, (n, len(grid), 3)),
+                       q_grid=q_grid, w_grid=w_grid, M_grid=M,
                        w_des=w_des, w_dot_des=w_dot_des, ok=ok,
                        failure=f"integration failed: {message}", evaluations=counter[0],
                        saturated_time=saturated_time)
@@ -246,24 +246,34 @@ def simulate(case, law="lagrange", options: SimulationOptions | None = None, **l
     Parameters
     ----------
     case : Case
-    law : str or SlewLaw
-        A law name or spec (:func:`solvers.laws.get_law`) or a law constructed on ``case``.
+    law : str, type, LawSpec or SlewLaw
+        A law name or spec, a law class or a :class:`~solvers.laws.registry.LawSpec`
+        (:func:`solvers.laws.resolve_law`), or a law already constructed on ``case``.
     options : SimulationOptions, optional
     **law_options
-        Passed to the law's constructor when ``law`` is a name.
+        The law's options (not with a constructed law).
 
     Returns
     -------
     SimulationResult
-        ``status`` ``"ok"`` or ``"diverged"`` (with ``message`` and ``diverged_at``).
+        ``status`` ``"ok"``, ``"diverged"`` (with ``message`` and ``diverged_at``) or
+        ``"error"`` (the law raised or broke the contract; ``message`` says which method).
+
+    Raises
+    ------
+    LawSpecError
+        Unknown law or option (an option value the constructor rejects is ``"error"``).
     """
     options = options or SimulationOptions()
-    if isinstance(law, str):
-        law = get_law(law)(CaseBatch(case), **law_options)
-    if not isinstance(law, SlewLaw):
-        raise TypeError(f"law must be a name or a SlewLaw, got {type(law).__name__}")
-    if law.cases.n != 1 or (law.cases.cases[0] is not case
-                            and law.cases.cases[0].sha256 != case.sha256):
-        raise ValueError(f"law {law.name!r} was constructed on other case(s) than {case.name!r}")
-    (result,) = run_loop(law.cases, law, AdaptiveIntegrator(options.rtol, options.atol), options)
+    if isinstance(law, SlewLaw):
+        if law_options:
+            raise TypeError("law options go to the constructor: not with a constructed law")
+        if law.cases.n != 1 or (law.cases.cases[0] is not case
+                                and law.cases.cases[0].sha256 != case.sha256):
+            raise ValueError(f"law {law.name!r} was constructed on other case(s) than "
+                             f"{case.name!r}")
+        batch = law.cases
+    else:
+        law, batch = resolve_law(law, law_options), CaseBatch(case)
+    (result,) = run_loop(batch, law, AdaptiveIntegrator(options.rtol, options.atol), options)
     return result
