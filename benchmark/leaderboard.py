@@ -344,6 +344,12 @@ def _markdown(board) -> str:
              "state; gap_matched compares it with the optimum to the state it reached. "
              "Statistics over the runs that did not fail; worst is the largest gap; failed "
              "counts runs that diverged or raised.", ""]
+    tuned = [e for e in board["laws"] if e.get("options") or e.get("source", e["law"]) != e["law"]]
+    if tuned:  # what a name stands for, where it is not a built-in with its defaults
+        lines += ["Laws: " + "; ".join(
+            f"`{e['law']}` = `{e.get('source', e['law'])}`"
+            + (" with " + ", ".join(f"{k} = {v!r}" for k, v in e["options"].items())
+               if e.get("options") else "") for e in tuned) + ".", ""]
     if not board["resolve_optimum"]:
         lines += ["gap_matched: not computed (it needs a matched optimum per law and case: "
                   "run with `--resolve-optimum`).", ""]

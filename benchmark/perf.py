@@ -35,6 +35,11 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
     1e-10, one draw at a time, the path of :func:`benchmark.sensitivity.run_study`) on the
     first ``noise_ref_draws`` draws (same seeds), scaled per draw. Target: >= 100x per draw,
     max relative J_M difference < 1e-8.
+``contract_checks``
+    The batched simulator with the law contract's checks (:class:`solvers.simulators.loop.
+    GuardedLaw`) against the same loop without them, on 64 seeded random cases per law,
+    best of three alternating runs, J_M bit-identical; and the cost of each check per call.
+    Target: at most 5 % slower.
 ``memory``
     Peak RSS of a 1,000-case batched run of both laws in a fresh subprocess (``VmHWM`` from
     ``/proc/self/status``; ``resource.getrusage`` is the fallback, but its ``ru_maxrss``
@@ -65,12 +70,14 @@ DEFAULT_OUT = "results/perf.json"
 FULL = dict(sim_cases=256, ref_cases=16, duration=180.0, mesh_sizes=(10, 20, 40, 80),
             sweep_sizes=(64, 128, 256, 512), worker_cases=(256, 1024), memory_cases=1000,
             optimum_case="paper-3", optimum_options={}, family_cases=100, family_seed=11,
-            noise_draws=64, noise_ref_draws=2)
+            noise_draws=64, noise_ref_draws=2, contract_cases=64, contract_repeats=3,
+            contract_calls=2000)
 QUICK = dict(sim_cases=16, ref_cases=2, duration=20.0, mesh_sizes=(5, 10), sweep_sizes=(8, 16),
              worker_cases=(16,), memory_cases=50, optimum_case="paper-3",
              optimum_options=dict(mesh_intervals=10, windings=(0,), max_refinements=1,
                                   hs_intervals=40, mesh_tol=1e-3, second_tol=1e-3),
-             family_cases=4, family_seed=11, noise_draws=4, noise_ref_draws=1)
+             family_cases=4, family_seed=11, noise_draws=4, noise_ref_draws=1,
+             contract_cases=4, contract_repeats=1, contract_calls=50)
 
 
 def _machine() -> dict:
@@ -145,6 +152,94 @@ def bench_simulator(cfg, emit):
               reference_options=ref_options.as_dict(), laws=rows, note=note),
          _line("batched_simulator", ratio, totals["baseline"], totals["candidate"],
                totals["diff"], note))
+
+
+# ---------------------------------------------------------------------------------------------
+# the law contract's checks: what they cost the batched simulator
+# ---------------------------------------------------------------------------------------------
+class _Unchecked:
+    """``GuardedLaw``'s place taken by the law itself: the loop as it was before the checks."""
+
+    def __new__(cls, law, n, duration):
+        law.nonfinite_at = np.full(n, np.inf)
+        return law
+
+
+def _timed_batch(cases, law, checked, repeats):
+    import solvers.simulators.loop as loop
+    from solvers.simulators.batch import simulate_batch
+
+    guarded = loop.GuardedLaw
+    best, results = np.inf, None
+    for _ in range(repeats):
+        if not checked:
+            loop.GuardedLaw = _Unchecked
+        try:
+            t0 = time.perf_counter()
+            results = simulate_batch(cases, law)
+            best = min(best, time.perf_counter() - t0)
+        finally:
+            loop.GuardedLaw = guarded
+    return best, results
+
+
+def bench_contract_checks(cfg, emit):
+    """The batched simulator with the contract checks (GuardedLaw) against the same loop with
+    the law in its place (no checks), same process, same cases, best of ``contract_repeats``
+    alternating runs; every J_M must be bit-identical (the checks change no number). Also the
+    cost of each check per call, from a micro-benchmark of the wrapped against the bare law.
+    Target: the checks slow the batched simulator by at most 5 %."""
+    from solvers.core.case import CaseBatch
+    from solvers.laws import resolve_law
+    from solvers.simulators.loop import GuardedLaw
+
+    from .random_cases import random_cases
+
+    n = cfg["contract_cases"]
+    cases = random_cases(n, seed=1, duration=cfg["duration"], sample_period=1.0)
+    rows, worst = {}, 0.0
+    for law in ("lagrange", "osculating", "osculating-fd"):
+        base_t, base = _timed_batch(cases, law, False, 1)
+        cand_t, cand = _timed_batch(cases, law, True, 1)
+        for _ in range(cfg["contract_repeats"] - 1):  # alternate, keep each side's best
+            base_t = min(base_t, _timed_batch(cases, law, False, 1)[0])
+            cand_t = min(cand_t, _timed_batch(cases, law, True, 1)[0])
+        same = all(a.status == b.status and a.J_M == b.J_M for a, b in zip(base, cand))
+        overhead = cand_t / base_t - 1.0
+        worst = max(worst, overhead)
+        rows[law] = dict(baseline_seconds=base_t, candidate_seconds=cand_t,
+                         overhead=overhead, bit_identical=same)
+        emit(dict(name=f"contract_checks[{law}]", **rows[law]),
+             _line(f"contract_checks[{law}]", base_t / cand_t, base_t, cand_t, 0.0 if same
+                   else float("nan"), f"overhead {overhead:+.1%}, {n} cases"))
+    # per call: the wrapped methods against the bare law's, on a batch of 16
+    batch = CaseBatch(cases[:16])
+    bare = resolve_law("lagrange").build(batch)
+    bare.update_times()
+    bare.start(np.repeat(batch.q0[:, None], 1, axis=1))
+    bare.update(0.0, batch.q0)
+    guarded = GuardedLaw(bare, batch.n, batch.duration)
+    per_call = {}
+    calls = cfg["contract_calls"]
+    for label, bare_call, checked_call in (
+            ("command", lambda: bare.command(0.5, batch.q0, batch.w0),
+             lambda: guarded.command(0.5, batch.q0, batch.w0)),
+            ("update", lambda: bare.update(0.0, batch.q0),
+             lambda: guarded.update(0.0, batch.q0)),
+            ("update_times", bare.update_times, guarded.update_times)):
+        timings = []
+        for fn in (bare_call, checked_call):
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                fn()
+            timings.append((time.perf_counter() - t0) / calls)
+        per_call[label] = dict(bare_seconds=timings[0], checked_seconds=timings[1],
+                               check_seconds=timings[1] - timings[0])
+    passed = worst <= 0.05 and all(r["bit_identical"] for r in rows.values())
+    emit(dict(name="contract_checks", target="overhead <= 5 %, J_M bit-identical",
+              passed=passed, worst_overhead=worst, laws=rows, per_call=per_call, n_cases=n),
+         f"contract_checks: worst overhead {worst:+.1%} over {', '.join(rows)}; per call "
+         + ", ".join(f"{k} +{v['check_seconds'] * 1e6:.1f} us" for k, v in per_call.items()))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -620,6 +715,8 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
         bench_sweep_optimum(cfg, emit)
     if want("noise_study"):
         bench_noise_study(cfg, emit)
+    if want("contract"):
+        bench_contract_checks(cfg, emit)
     report["total_seconds"] = time.perf_counter() - started
     report["machine"]["load_average_end"] = (list(os.getloadavg())
                                              if hasattr(os, "getloadavg") else None)
@@ -628,7 +725,8 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     return report
 
 
-_TARGETS = ("simulator", "optimum", "mesh", "cases", "memory", "sweep_optimum", "noise_study")
+_TARGETS = ("simulator", "optimum", "mesh", "cases", "memory", "sweep_optimum", "noise_study",
+            "contract")
 
 
 def _configure(parser):

@@ -92,9 +92,12 @@ def simulate_or_error(case, law, options: SimulationOptions) -> SimulationResult
     """Simulate one law; a law that raises gives a result with status ``"error"``.
 
     A plug-in law with a bug must not take the other laws' results down with it, and a
-    researcher needs to know where it failed: the message names the exception and the
-    innermost frame (file and line), e.g. ``"the law raised RuntimeError: bad gain (mylaw.py,
-    line 42, in update)"``. The metrics of an errored law are ``None``, as for a diverged one.
+    researcher needs to know where it failed. The loop already turns what a law raises or
+    returns wrongly into ``status = "error"`` (:func:`solvers.simulators.loop.run_loop`); this
+    catches what fails around it, with the same wording: the law's name, the exception and
+    the innermost frame of the law's code, e.g. ``"my-law raised RuntimeError: bad gain
+    (mylaw.py, line 42, in update)"``. The metrics of an errored law are ``None``, as for a
+    diverged one.
 
     Parameters
     ----------

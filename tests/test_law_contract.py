@@ -329,6 +329,20 @@ def test_the_leaderboard_reports_a_broken_law_as_a_failure(broken, tmp_path, cap
     capsys.readouterr()
 
 
+def test_the_leaderboard_records_law_options(broken, tmp_path, capsys):
+    case = "lib-analytic-principal-08"
+    assert main(["leaderboard", "--laws", f"osculating-fd,{broken}:Tunable", "--only", case,
+                 "--law-option", "osculating-fd.order=1", "--law-option", "tunable.gain=4.0",
+                 "--out", str(tmp_path / "board"), "--workers", "1", "--no-progress"]) == 0
+    capsys.readouterr()
+    board = json.loads((tmp_path / "board" / "leaderboard.json").read_text())
+    assert [(e["law"], e["options"]) for e in board["laws"]] == [
+        ("osculating-fd", {"order": 1}), ("tunable", {"gain": 4.0})]
+    text = (tmp_path / "board" / "leaderboard.md").read_text()
+    assert (f"Laws: `osculating-fd` = `osculating-fd` with order = 1; `tunable` = "
+            f"`{broken}:Tunable` with gain = 4.0.") in text
+
+
 def test_a_path_spec_writes_only_under_out(broken, short_case, tmp_path, capsys):
     source_dir = broken.parent
     before = sorted(p.name for p in source_dir.iterdir())
