@@ -660,3 +660,64 @@ def test_leaderboard_cases_that_do_not_exist_are_named(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err == (f"error: --cases: no such directory '{missing}' (give 'library' or a "
                    f"directory of case files with a reference.csv)")
+
+
+_SCOPED = '''
+import time
+import numpy as np
+from solvers.laws import SlewLaw
+
+
+class RestToRestOnly(SlewLaw):
+    """Zero torque, but only for rest-to-rest cases; burns known CPU in update and command."""
+    name = "rest-only"
+
+    def not_applicable(self):
+        moving = np.linalg.norm(self.cases.wT, axis=1) > 0
+        return ["moving target (wT != 0)" if m else "" for m in moving] if moving.any() else None
+
+    def update_times(self):
+        return np.arange(self.cases.n_samples) * self.cases.sample_period
+
+    def update(self, t, q_measured, w_measured=None):
+        end = time.process_time() + 0.004
+        while time.process_time() < end:
+            pass
+        return None
+
+    def command(self, t, q, w):
+        end = time.process_time() + 0.0005
+        while time.process_time() < end:
+            pass
+        return np.zeros((self.cases.n, 3)), None, None
+'''
+
+
+def test_not_applicable_cases_are_neither_run_nor_failures(tmp_path, short_case):
+    path = tmp_path / "scoped.py"
+    path.write_text(_SCOPED)
+    rest = slewbench.load_case(short_case)
+    moving = slewbench.load_case({"name": "moving", "body": {"inertia": [10.0, 10.0, 10.0]},
+                                  "slew": {"duration": 10.0, "sample_period": 1.0,
+                                           "q0": [0, 0, 0, 1], "w0": [0, 0, 0],
+                                           "qT": [0, 0, 0, 1], "wT": [0.0, 0.0, 1.0]}})
+    results = simulate_batch([rest, moving, rest], f"{path}:RestToRestOnly")
+    assert [r.status for r in results] == ["ok", "not_applicable", "ok"]
+    assert results[1].message == "moving target (wT != 0)" and results[1].J_M is None
+    assert results[0].J_M == 0.0
+    alone = simulate(moving, f"{path}:RestToRestOnly")
+    assert alone.status == "not_applicable" and alone.message == "moving target (wT != 0)"
+
+
+def test_cpu_per_update_is_one_update_plus_one_command(tmp_path, short_case):
+    """The law burns 4 ms of CPU per update and 0.5 ms per command (busy loops on
+    process_time): one control cycle is 4.5 ms, whatever the integrator's number of calls."""
+    path = tmp_path / "scoped.py"
+    path.write_text(_SCOPED)
+    case = slewbench.load_case(short_case)
+    reference = simulate(case, f"{path}:RestToRestOnly")
+    assert 0.0045 <= reference.cpu_per_update_s < 0.0045 + 0.002
+    assert 0.0 <= reference.cpu_setup_s < 0.01
+    (batched,) = simulate_batch([case], f"{path}:RestToRestOnly")
+    assert batched.cpu_per_update_s is None and batched.cpu_setup_s is None
+    assert reference.metrics()["cpu_per_update_s"] == reference.cpu_per_update_s

@@ -29,6 +29,10 @@ Attributes (class attributes, or set by the constructor; read from the construct
     (int), how many attitudes before t = 0 the law needs (``q(-dt)``, ``q(-2 dt)``, ...).
 
 What the simulator calls, in order
+    0. :meth:`SlewLaw.not_applicable` once: ``None``, or ``n`` strings, ``""`` for a case the
+       law applies to and the reason for one it does not (a rest-to-rest profile given a
+       moving target, say). Such a case is not simulated; its result has ``status =
+       "not_applicable"`` and the reason as ``message``: neither a failure nor a number.
     1. :meth:`SlewLaw.update_times` once: sorted times in ``[0, T)``, the first 0, common to
        the batch. The simulator integrates the rigid body separately over each segment between
        consecutive update times (and T), so a command only has to be smooth *within* a segment.
@@ -256,6 +260,18 @@ class SlewLaw:
         -------
         float or None
             The scale, or ``None`` for no constraint on a fixed-step integrator.
+        """
+        return None
+
+    def not_applicable(self):
+        """Cases this law does not apply to (asked once, before anything else is called).
+
+        Returns
+        -------
+        None or sequence of str
+            ``None`` when it applies to every case, else ``n`` strings: ``""`` where it
+            applies, the reason where it does not (those cases get ``status =
+            "not_applicable"``).
         """
         return None
 

@@ -55,6 +55,7 @@ body axes; SI units and radians internally. Public metrics are in degrees, as in
 from __future__ import annotations
 
 import dataclasses
+import statistics
 import time
 
 import numpy as np
@@ -112,8 +113,11 @@ class SimulationOptions:
 class SimulationResult:
     """Outcome of one closed-loop run.
 
-    ``status`` is ``"ok"`` or ``"diverged"`` (then ``message`` and ``diverged_at`` say when and
-    why, and the metrics are ``None``). ``history`` holds arrays on the sample grid:
+    ``status`` is ``"ok"``, ``"diverged"`` (then ``message`` and ``diverged_at`` say when and
+    why, and the metrics are ``None``), ``"error"`` (the law raised or broke the contract;
+    ``message`` names the law and the method) or ``"not_applicable"`` (the law declared the
+    case outside its scope, :meth:`~solvers.laws.base.SlewLaw.not_applicable`; ``message``
+    says why). ``history`` holds arrays on the sample grid:
     ``t`` (n,), ``q`` (n, 4), ``w`` (n, 3), ``M`` (n, 3), ``w_dot`` (n, 3) and, for laws that
     have them, ``w_des`` and ``w_dot_des`` (n, 3).
 
@@ -165,6 +169,17 @@ class SimulationResult:
         Wall time of the simulation (s).
     rhs_evaluations : int
         Right-hand-side evaluations of the integrator.
+    cpu_per_update_s : float or None
+        CPU time (s, ``time.process_time``) of one control cycle, per case: the median of the
+        law's updates plus the median of its commands (one measurement taken, one torque
+        computed). The number of command calls per segment is the integrator's business (an
+        adaptive integrator asks hundreds of times), so a cycle counts one; the integrator's
+        own work is not included. Measured by the reference simulator only (``None`` from the
+        batched one, where one call serves a whole batch).
+    cpu_setup_s : float or None
+        CPU time (s) of the law's one-off work per case: its construction (a planning law's
+        optimum, say) and ``start``. Measured by the reference simulator when the law is
+        given as a spec or class (``None`` otherwise).
     """
 
     law: str
@@ -184,6 +199,8 @@ class SimulationResult:
     options: dict = dataclasses.field(default_factory=dict)
     seconds: float = 0.0
     rhs_evaluations: int = 0
+    cpu_per_update_s: float | None = None
+    cpu_setup_s: float | None = None
 
     def metrics(self) -> dict:
         """JSON-safe summary (the ``laws.<name>`` entry of summary.json).
@@ -209,6 +226,8 @@ class SimulationResult:
             "w_T_deg_s": None if self.w_T is None else np.degrees(self.w_T).tolist(),
             "options": self.options,
             "seconds": self.seconds,
+            "cpu_per_update_s": self.cpu_per_update_s,
+            "cpu_setup_s": self.cpu_setup_s,
         }
         if self.diverged_at is not None:
             out["diverged_at"] = self.diverged_at
@@ -317,19 +336,63 @@ class GuardedLaw:
     duration : float
         T (s).
 
+    timed : bool, optional
+        Also measure the CPU time (``time.process_time``) of each update, each command (a
+        feed-forward call counts as one command per time it evaluates) and ``start`` (the
+        reference simulator does; the batched one does not, where a call serves a batch).
+
     Attributes
     ----------
     law : SlewLaw
         The wrapped law.
     nonfinite_at : ndarray, shape (n,)
         First time (s) at which each case's torque was not finite, ``inf`` if never.
+    cpu_updates, cpu_commands : list of float
+        With ``timed``: CPU seconds of each update and of each command.
+    cpu_start : float
+        With ``timed``: CPU seconds of ``start``.
     """
 
-    def __init__(self, law, n, duration):
+    def __init__(self, law, n, duration, timed=False):
         self.law = law
         self.n = n
         self.duration = duration
         self.nonfinite_at = np.full(n, np.inf)
+        self.timed = timed
+        self.cpu_updates = []  # CPU s of each update
+        self.cpu_commands = []  # CPU s of each command (a feed-forward call: per time)
+        self.cpu_start = 0.0
+
+    def _clocked(self, fn, *args, calls=1):
+        if not self.timed:
+            return fn(*args)
+        started = time.process_time()
+        try:
+            return fn(*args)
+        finally:
+            spent = time.process_time() - started
+            if fn.__name__ == "update":
+                self.cpu_updates.append(spent)
+            elif fn.__name__ == "start":
+                self.cpu_start += spent
+            else:  # command, or feedforward of ``calls`` times: the cost of one command
+                self.cpu_commands.append(spent / calls)
+
+    @property
+    def cpu_per_cycle(self):
+        """Median CPU s of one update plus median CPU s of one command (``None`` untimed)."""
+        if not (self.timed and self.cpu_updates and self.cpu_commands):
+            return None
+        return statistics.median(self.cpu_updates) + statistics.median(self.cpu_commands)
+
+    def start(self, q_prior):
+        """The law's start (the attitudes before t = 0), timed with the set-up.
+
+        Parameters
+        ----------
+        q_prior : ndarray, shape (n, p, 4)
+        """
+        return self._clocked(self.law.start, q_prior)
 
     def __getattr__(self, name):
         # name, uses_rate, prior_samples, start, state_feedback, time_scale, options: the law's
@@ -366,6 +429,27 @@ class GuardedLaw:
                                        f"T = {self.duration:.6g}")
         return arr
 
+    def _reasons(self, method, report):
+        if report is None:
+            return None
+        if isinstance(report, (str, bytes)) or not hasattr(report, "__len__"):
+            self._fail(method, f"returned {_what(report)}, expected None or {self.n} strings")
+        report = list(report)
+        if len(report) != self.n or not all(isinstance(r, str) for r in report):
+            kinds = sorted({type(r).__name__ for r in report})
+            self._fail(method, f"returned {len(report)} reasons of type {', '.join(kinds)}, "
+                               f"expected None or {self.n} strings (one per case)")
+        return report
+
+    def not_applicable(self):
+        """The law's :meth:`~solvers.laws.base.SlewLaw.not_applicable`, checked.
+
+        Returns
+        -------
+        None or list of str
+        """
+        return self._reasons("not_applicable", self.law.not_applicable())
+
     def update(self, t, q_measured, w_measured=None):
         """The law's update, its return checked: ``None`` or ``n`` strings.
 
@@ -382,17 +466,8 @@ class GuardedLaw:
         -------
         None or list of str
         """
-        report = self.law.update(t, q_measured, w_measured)
-        if report is None:
-            return None
-        if isinstance(report, (str, bytes)) or not hasattr(report, "__len__"):
-            self._fail("update", f"returned {_what(report)}, expected None or {self.n} strings")
-        report = list(report)
-        if len(report) != self.n or not all(isinstance(r, str) for r in report):
-            kinds = sorted({type(r).__name__ for r in report})
-            self._fail("update", f"returned {len(report)} reasons of type {', '.join(kinds)}, "
-                                 f"expected None or {self.n} strings (one per case)")
-        return report
+        return self._reasons("update", self._clocked(self.law.update, t, q_measured,
+                                                     w_measured))
 
     def _array(self, method, label, value, shape):
         if not isinstance(value, np.ndarray):
@@ -439,7 +514,8 @@ class GuardedLaw:
         -------
         torque, w_des, w_dot_des : ndarray, shape (n, 3)
         """
-        return self._checked("command", self.law.command(t, q, w), (self.n, 3), t)
+        return self._checked("command", self._clocked(self.law.command, t, q, w),
+                             (self.n, 3), t)
 
     def feedforward(self, times):
         """The law's feed-forward, checked (torque ``(n, m, 3)``, float).
@@ -454,7 +530,8 @@ class GuardedLaw:
         torque, w_des, w_dot_des : ndarray, shape (n, m, 3)
         """
         times = np.asarray(times, dtype=float)
-        return self._checked("feedforward", self.law.feedforward(times),
+        return self._checked("feedforward", self._clocked(self.law.feedforward, times,
+                                                          calls=max(1, len(times))),
                              (self.n, len(times), 3), times)
 
 
@@ -741,9 +818,12 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
     # the options given with a spec are recorded even when the law's options() omits them
     given = dict(law.options) if isinstance(law, LawSpec) else {}
     try:
+        setup = None
         if isinstance(law, LawSpec):
+            clock = time.process_time()
             law = law.build(b)
-        return _run(b, law, integrator, options, seeds, histories, started, given)
+            setup = time.process_time() - clock
+        return _run(b, law, integrator, options, seeds, histories, started, given, setup)
     except Exception as exc:  # noqa: BLE001 - a law's failure is a result of that law
         if isinstance(exc, LawContractError):
             message = str(exc)
@@ -756,9 +836,9 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
                                  seconds=seconds) for _ in range(b.n)]
 
 
-def _run(b, law, integrator, options, seeds, histories, started, given):
+def _run(b, law, integrator, options, seeds, histories, started, given, setup):
     n, T, dt = b.n, b.duration, b.sample_period
-    guarded = law = GuardedLaw(law, n, T)
+    guarded = law = GuardedLaw(law, n, T, timed=getattr(integrator, "times_law", False))
     limited = b.has_actuator_limit
     if limited:  # the integrators get the delivered torque; without a limit nothing changes
         law = ActuatedLaw(law, b)
@@ -782,6 +862,13 @@ def _run(b, law, integrator, options, seeds, histories, started, given):
         kill(np.isfinite(guarded.nonfinite_at), guarded.nonfinite_at,
              f"{law.name}.command returned a non-finite torque")
 
+    inapplicable = law.not_applicable() or [""] * n
+    alive[[bool(r) for r in inapplicable]] = False
+    if not alive.any():
+        return [SimulationResult(law=law.name, status="not_applicable", message=why,
+                                 options={**options.as_dict(), **given, **law.options(),
+                                          **integrator.options})
+                for why in inapplicable]
     updates = law.update_times()
     ends = np.append(updates[1:], T)
     prior = int(getattr(law, "prior_samples", 0))
@@ -858,9 +945,16 @@ def _run(b, law, integrator, options, seeds, histories, started, given):
             if not has_desired:
                 del arrays["w_des"], arrays["w_dot_des"]
     seconds = (time.perf_counter() - started) / n
+    cpu_update = None if guarded.cpu_per_cycle is None else guarded.cpu_per_cycle / n
+    cpu_setup = (None if setup is None or not guarded.timed
+                 else (setup + guarded.cpu_start) / n)
     for i, r in enumerate(results):
         r.seconds = seconds
         r.rhs_evaluations = evaluations
+        r.cpu_per_update_s, r.cpu_setup_s = cpu_update, cpu_setup
+        if inapplicable[i]:
+            r.status, r.message = "not_applicable", inapplicable[i]
+            continue
         if not alive[i]:
             r.status = "diverged"
             r.diverged_at = float(diverged_at[i])

@@ -57,6 +57,9 @@ class AdaptiveIntegrator:
         DOP853 tolerances on the state ``[q, w, J_M, Jr]`` of each case.
     """
 
+    #: the loop measures the law's CPU time per update here (one case per call: the reference)
+    times_law = True
+
     def __init__(self, rtol, atol):
         self.rtol, self.atol = rtol, atol
         self.options = {}
