@@ -53,10 +53,18 @@ from .base import SlewLaw
 
 __all__ = ["LawSpecError", "LawOptionError", "LawSpec", "LawPluginWarning", "get_law", "resolve_law",
            "resolve_laws", "registered_laws", "available_laws", "law_option_defaults",
-           "law_file_name", "LAW_NAMES", "DEFAULT_LAWS", "ENTRY_POINT_GROUP"]
+           "law_file_name", "BUILTIN_LAWS", "LAW_NAMES", "DEFAULT_LAWS", "ENTRY_POINT_GROUP"]
 
-#: The built-in laws.
-LAW_NAMES = ("lagrange", "osculating", "osculating-fd")
+#: The built-in laws: registry name -> ``module:Class`` (imported only when asked for).
+BUILTIN_LAWS = {
+    "lagrange": "solvers.laws.lagrange:LagrangeLaw",
+    "osculating": "solvers.laws.osculating:OsculatingLaw",
+    "osculating-fd": "solvers.laws.osculating_fd:OsculatingFDLaw",
+    # the field's standard contenders: quaternion-feedback, eigen-axis-ramp
+    # the planning contenders: tvlqr, nmpc
+}
+#: The built-in laws' names.
+LAW_NAMES = tuple(BUILTIN_LAWS)
 #: The laws a run, a study or a sweep uses when none are named (the paper's two).
 DEFAULT_LAWS = ("lagrange", "osculating")
 #: Entry-point group under which installed packages register laws (``name = "pkg.mod:Class"``).
@@ -75,14 +83,6 @@ class LawOptionError(LawSpecError):
 
 class LawPluginWarning(UserWarning):
     """An installed plug-in that cannot be loaded, skipped because no one asked for it by name."""
-
-
-def _builtins():
-    from .lagrange import LagrangeLaw
-    from .osculating import OsculatingLaw
-    from .osculating_fd import OsculatingFDLaw
-
-    return {cls.name: cls for cls in (LagrangeLaw, OsculatingLaw, OsculatingFDLaw)}
 
 
 def installed_entry_points():
@@ -214,9 +214,9 @@ def get_law(name: str):
     if not isinstance(name, str) or not name.strip():
         raise LawSpecError(f"law {name!r}: expected a law name or a 'module:Class' spec")
     name = name.strip()
-    table = _builtins()
-    if name in table:
-        return table[name]
+    if name in BUILTIN_LAWS:
+        module, _, attr = BUILTIN_LAWS[name].partition(":")
+        return getattr(importlib.import_module(module), attr)
     if ":" in name:
         return _checked(name, _import_spec(name))
     eps = installed_entry_points()
