@@ -155,12 +155,31 @@ def test_a_copied_library_runs_and_a_tampered_reference_row_is_refused(tmp_path,
     assert err.startswith(f"error: {table}: {name}.case_sha256: ") and "changed" in err
 
 
-def test_unknown_case_and_law_are_one_line_errors(tmp_path, capsys):
+def test_unknown_case_and_law_are_one_line_errors(law_entry_points, tmp_path, capsys):
+    """Without --laws the leaderboard takes every registered law, the installed plug-ins
+    included (one that does not load is a warning line before the error): the test sees no
+    installed plug-in (the law_entry_points fixture of conftest.py), so it holds in any
+    environment."""
     assert main(["leaderboard", "--only", "lib-nosuch", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: --only: unknown case(s) lib-nosuch") and err.count("\n") == 1
     assert main(["leaderboard", "--laws", "lagrang", "--out", str(tmp_path)]) == 2
     assert "did you mean 'lagrange'" in capsys.readouterr().err
+
+
+def test_the_law_entry_points_fixture_isolates_the_registry(law_entry_points, tmp_path,
+                                                            capsys):
+    """What the test above relies on: only the entry points a test installs are listed, one
+    is loaded only when asked for, and a broken one is the leaderboard's one warning line."""
+    assert laws_module.available_laws() == laws_module.LAW_NAMES
+    law_entry_points("zz-broken", "no_such_module_of_slewbench_tests:Law")
+    assert laws_module.available_laws() == (*laws_module.LAW_NAMES, "zz-broken")
+    with pytest.raises(laws_module.LawSpecError, match="failed to load: ModuleNotFoundError"):
+        laws_module.get_law("zz-broken")
+    assert main(["leaderboard", "--only", "lib-nosuch", "--out", str(tmp_path)]) == 2
+    warning, error = capsys.readouterr().err.splitlines()
+    assert warning.startswith("warning: law 'zz-broken': entry point ")
+    assert error.startswith("error: --only: unknown case(s) lib-nosuch")
 
 
 def test_the_committed_leaderboard_is_of_the_committed_library():
