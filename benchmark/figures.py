@@ -703,6 +703,81 @@ def torque_limit_figure(study):
     return fig
 
 
+def save_png(fig, path, dpi=110):
+    """Write a figure as PNG at ``path`` (rendered in memory, written atomically).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : str or Path
+    dpi : int
+
+    Returns
+    -------
+    Path
+    """
+    import io
+
+    from .io import atomic_write_bytes
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    return atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def pareto_figure(board):
+    """Gap against compute cost per law: the leaderboard's trade-off at a glance.
+
+    Parameters
+    ----------
+    board : dict
+        ``leaderboard.json`` (``ranking`` and ``costs``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One point per law with a cost and a completed case: x the CPU time of one update plus
+        one command (s, log scale), y the median gap over the completed cases (%), labelled
+        with the law and its completed cases; the laws that completed no case or have no
+        cost are named below the axes.
+    """
+    fig, axes = _figure(size=(8.5, 4.6))
+    ax = axes[0, 0]
+    costs = board.get("costs") or {}
+    left_out = []
+    for k, g in enumerate(board["ranking"]):
+        cpu = (costs.get(g["law"]) or {}).get("cpu_per_update_s")
+        median = g["gap"]["median"]
+        if cpu is None or median is None:
+            left_out.append(f"{g['law']} ({g['completed']}/{g['cases']} completed"
+                            + (", no cost" if cpu is None else "") + ")")
+            continue
+        # a legend, not labels beside the points: laws of similar cost would overlap
+        ax.scatter([cpu], [100.0 * median], s=70, color=f"C{k % 10}", zorder=3,
+                   marker="osD^vP*X<>"[k % 10], alpha=0.85,
+                   label=f"{g['law']} ({g['completed']}/{g['cases']} completed)")
+    ax.set_xscale("log")
+    xs = [c for c in (((costs.get(g["law"]) or {}).get("cpu_per_update_s"))
+                      for g in board["ranking"]) if c]
+    if xs:  # at least a decade on either side, so that the labels fit and ticks are decades
+        ax.set_xlim(min(xs) / 10.0, max(xs) * 10.0)
+    from matplotlib.ticker import LogLocator, NullFormatter
+
+    ax.xaxis.set_major_locator(LogLocator(base=10.0))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.margins(y=0.2)
+    if ax.collections:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+    ax.set_xlabel("CPU time of one update and one command [s]")
+    ax.set_ylabel("median gap over completed cases [%]")
+    ax.set_title("Leaderboard: gap against compute cost")
+    ax.grid(True, which="both", alpha=0.3)
+    if left_out:
+        fig.text(0.01, 0.01, "not shown: " + "; ".join(left_out), fontsize=7, ha="left",
+                 va="bottom", wrap=True)
+    return fig
+
+
 def write_torque_limit_figure(study, path, dpi=110):
     """Render :func:`torque_limit_figure` to a PNG at ``path`` (atomically); returns the path.
 

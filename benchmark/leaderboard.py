@@ -38,8 +38,9 @@ from .errors import InputError
 
 __all__ = ["add_parser", "run_leaderboard", "leaderboard_tables", "OUTPUT_FILES"]
 
-OUTPUT_FILES = ("leaderboard.md", "leaderboard.json", "leaderboard.csv")
+OUTPUT_FILES = ("leaderboard.md", "leaderboard.json", "leaderboard.csv", "leaderboard.png")
 _METRICS = ("gap", "gap_matched")
+_TERMINAL = ("err_T_deg", "rate_err_T_deg_s")
 _CASE_COLUMNS = ("J_M", "err_T_deg", "err_T_next_deg", "rate_err_T_deg_s", "peak_torque")
 
 
@@ -189,6 +190,8 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
 
     rows = read_results_csv(out / "sweep" / "results.csv")
     board = leaderboard_tables(entries, laws, rows, spec)
+    board["costs"] = law_costs(entries, options.laws)
+    board["figure"] = "leaderboard.png"
     board["computed_by"] = _part_versions(out / "sweep" / "parts", entries,
                                           summary["options_sha256"])
     board = {**provenance(), "library": {**spec.source, "directory": str(library_dir),
@@ -203,6 +206,46 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
              **board}
     _write(out, board)
     return board
+
+
+def law_costs(entries, laws):
+    """Compute cost per law: ``cpu_per_update_s`` and ``cpu_setup_s`` on one case per category.
+
+    Each law runs each chosen case alone (a batch of one), where the loop measures the CPU
+    time of one update plus one command and of the law's set-up
+    (:class:`solvers.simulators.loop.SimulationResult`); the figures are the medians over the
+    cases. One case per category (the first of the library's order) keeps the pass short
+    while covering every kind of case.
+
+    Parameters
+    ----------
+    entries : list of LibraryEntry
+    laws : sequence of LawSpec
+
+    Returns
+    -------
+    dict
+        Law name -> ``{"cpu_per_update_s", "cpu_setup_s", "cases"}`` (``None`` values where no
+        case ran ``ok``).
+    """
+    import statistics
+
+    from solvers.simulators.batch import simulate_batch
+
+    firsts = {}
+    for e in entries:
+        firsts.setdefault(e.category, e)
+    out = {}
+    for spec in laws:
+        runs = [(e.case.name, simulate_batch([e.case], spec)[0]) for e in firsts.values()]
+        ok = [r for _, r in runs if r.status == "ok"]
+        per_update = [r.cpu_per_update_s for r in ok if r.cpu_per_update_s is not None]
+        setup = [r.cpu_setup_s for r in ok if r.cpu_setup_s is not None]
+        out[spec.name] = {
+            "cpu_per_update_s": statistics.median(per_update) if per_update else None,
+            "cpu_setup_s": statistics.median(setup) if setup else None,
+            "cases": [name for name, r in runs if r.status == "ok"]}
+    return out
 
 
 def _part_versions(parts_dir, entries, opt_hash):
@@ -226,7 +269,16 @@ def _float(text):
 
 
 def leaderboard_tables(entries, laws, rows, spec) -> dict:
-    """Gaps against the reference J* and their statistics, from the sweep's results.csv rows.
+    """Completion, gaps against the reference J* and their statistics, from results.csv rows.
+
+    A run **completes** its case when its status is ``ok`` and its terminal attitude and rate
+    errors are within :mod:`solvers.core.completion`'s tolerances. Gaps enter the statistics
+    only for completed runs: a law that misses the target spends less than J*, and its gap
+    would reward it. The ranking is by completion rate over all cases (a case a law declares
+    not applicable counts as not completed, so no law can choose its cases), then by the
+    median gap over its completed cases. ``gap_matched`` (against the optimum to the state
+    the law reached, with ``--resolve-optimum``) is reported beside the gap and not ranked:
+    for a completed run the two differ only by the tolerated terminal error.
 
     Parameters
     ----------
@@ -240,29 +292,34 @@ def leaderboard_tables(entries, laws, rows, spec) -> dict:
     Returns
     -------
     dict
-        ``"ranking"`` (all cases, laws by median gap), ``"by_category"`` and ``"cases"`` (per
-        case: J*, the re-solved J* if any, per law status, J_M, gap, gap_matched and terminal
-        errors).
+        ``"ranking"`` (all cases), ``"by_category"`` (both: per law the cases, completed,
+        completion, failures, not_applicable, incomplete and the statistics of ``gap``,
+        ``gap_matched``, ``err_T_deg`` and ``rate_err_T_deg_s``), ``"cases"`` (per case: J*,
+        the re-solved J* if any, per law status, completion, J_M, gaps and terminal errors)
+        and ``"completion_rule"``.
     """
+    from solvers.core.completion import completed, completion_rule
     from solvers.core.gap import cost_floor, relative_gap
 
-    from .sweep.aggregates import aggregates
+    from .sweep.aggregates import summary_statistics
 
     by_name = {e.case.name: e for e in entries}
-    stat_rows, cases = [], {}
+    runs, cases = [], {}
     for row in rows:
         entry = by_name[row["case"]]
         case = entry.case
         status = row["status"]
         # an uncertified re-solve (optimum-<status>) does not make the law's run a failure
         law_ok = status == "ok" or status.startswith("optimum-")
-        J_M = _float(row["J_M"])
-        gap = relative_gap(J_M, entry.J_star, cost_floor(case.inertia, case.duration))[0] \
-            if law_ok else None
+        values = {c: _float(row.get(c)) for c in _CASE_COLUMNS}
+        done = completed("ok" if law_ok else status, values["err_T_deg"],
+                         values["rate_err_T_deg_s"])
+        gap = relative_gap(values["J_M"], entry.J_star,
+                           cost_floor(case.inertia, case.duration))[0] if law_ok else None
         gap_matched = _float(row.get("gap_matched")) if law_ok else None
-        stat_rows.append({"case": case.name, "category": entry.category, "law": row["law"],
-                          "status": "ok" if law_ok else status, "gap": gap,
-                          "gap_matched": gap_matched, "slew_angle_deg": row["slew_angle_deg"]})
+        runs.append({"category": entry.category, "law": row["law"], "ok": law_ok,
+                     "status": status, "completed": done, "gap": gap,
+                     "gap_matched": gap_matched, **values})
         record = cases.setdefault(case.name, {
             "case": case.name, "category": entry.category, "case_sha256": case.sha256,
             "J_star": entry.J_star, "J_star_resolved": None, "J_star_resolved_status": None,
@@ -271,37 +328,43 @@ def leaderboard_tables(entries, laws, rows, spec) -> dict:
             record["J_star_resolved"] = _float(row["J_star"])
             record["J_star_resolved_status"] = row["optimum_status"]
         record["laws"][row["law"]] = {
-            "status": status, "message": row.get("message") or "",
-            **{c: _float(row.get(c)) for c in _CASE_COLUMNS},
-            "gap": gap, "gap_matched": gap_matched}
-    tables = aggregates(stat_rows, spec, list(laws), with_optimum=True)
-    failures = {}
-    for r in stat_rows:
-        if r["status"] != "ok":
-            for key in (("all", "all"), ("category", r["category"])):
-                failures[(*key, r["law"])] = failures.get((*key, r["law"]), 0) + 1
+            "status": status, "message": row.get("message") or "", "completed": done,
+            **values, "gap": gap, "gap_matched": gap_matched}
 
-    def merged(by):
-        groups = {}
-        for table in tables:
-            if table["by"] != by:
-                continue
-            for t in table["rows"]:
-                g = groups.setdefault((t["bin"], t["law"]), {
-                    "group": t["bin"], "law": t["law"], "cases": t["cases"],
-                    "failures": failures.get((by, t["bin"], t["law"]), 0)})
-                g[table["metric"]] = {k: t[k] for k in ("n", "median", "p90", "worst")}
-        return list(groups.values())
+    def group(members, label, law):
+        mine = [r for r in members if r["law"] == law]
+        finished = [r for r in mine if r["completed"]]
+        empty = {"n": 0, "median": None, "p90": None, "worst": None}
+        out = {"group": label, "law": law, "cases": len(mine), "completed": len(finished),
+               "completion": len(finished) / len(mine) if mine else None,
+               "failures": sum(r["status"] in ("error", "diverged") for r in mine),
+               "not_applicable": sum(r["status"] == "not_applicable" for r in mine),
+               "incomplete": sum(r["ok"] and not r["completed"] for r in mine)}
+        for metric in _METRICS:  # over the completed runs only
+            out[metric] = summary_statistics(r[metric] for r in finished) or empty
+        for metric in _TERMINAL:  # over every run that ended with a state
+            out[metric] = summary_statistics(r[metric] for r in mine if r["ok"]) or empty
+        return out
 
-    ranking = merged("all")
-    ranking.sort(key=lambda g: (g["gap"]["median"] is None,
-                                g["gap"]["median"] if g["gap"]["median"] is not None else 0.0))
+    laws = list(laws)
+    ranking = [group(runs, "all", law) for law in laws]
+    ranking.sort(key=_rank_key)
+    categories = list(dict.fromkeys(e.category for e in entries))
+    by_category = [group([r for r in runs if r["category"] == c], c, law)
+                   for c in categories for law in laws]
     resolved = [abs(c["J_star_resolved"] / c["J_star"] - 1.0) for c in cases.values()
                 if c["J_star_resolved"] is not None and c["J_star"] > 0
                 and c["J_star_resolved_status"] == "certified"]
-    return {"ranking": ranking, "by_category": merged("category"),
+    return {"ranking": ranking, "by_category": by_category,
+            "completion_rule": completion_rule(),
             "max_rel_diff_resolved_J_star": max(resolved) if resolved else None,
             "cases": [cases[e.case.name] for e in entries if e.case.name in cases]}
+
+
+def _rank_key(group):
+    """Completion rate first (higher is better), then the median gap over completed cases."""
+    median = group["gap"]["median"]
+    return (-(group["completion"] or 0.0), median is None, median if median is not None else 0.0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -314,14 +377,35 @@ def _stat_cells(group, metric):
     return [_pct(s.get("median")), _pct(s.get("p90")), _pct(s.get("worst"))]
 
 
+def _sci(value, unit=""):
+    return "" if value is None else f"{value:.2g}{unit}"
+
+
+def _cost_cell(law, costs):
+    value = (costs.get(law) or {}).get("cpu_per_update_s")
+    return "" if value is None else f"{value * 1e3:.3g} ms"
+
+
+_TABLE_HEAD = ("| law | completed | failed | n/a | gap median | gap p90 | gap worst | "
+               "gap_matched median | err_T p90 [deg] | err_T worst [deg] | rate err p90 "
+               "[deg/s] | rate err worst [deg/s] | CPU per update |")
+
+
+def _group_row(g, costs, rank=None):
+    cells = ([str(rank)] if rank is not None else []) + [
+        f"`{g['law']}`", f"{g['completed']}/{g['cases']}", str(g["failures"]),
+        str(g["not_applicable"]), *_stat_cells(g, "gap"), _pct(g["gap_matched"]["median"]),
+        _sci(g["err_T_deg"]["p90"]), _sci(g["err_T_deg"]["worst"]),
+        _sci(g["rate_err_T_deg_s"]["p90"]), _sci(g["rate_err_T_deg_s"]["worst"]),
+        _cost_cell(g["law"], costs)]
+    return "| " + " | ".join(cells) + " |"
+
+
 def _ranking_markdown(board) -> str:
-    lines = ["| rank | law | cases | failed | gap median | gap p90 | gap worst | "
-             "gap_matched median | gap_matched p90 | gap_matched worst |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    costs = board.get("costs") or {}
+    lines = ["| rank " + _TABLE_HEAD, "|---" * 14 + "|"]
     for k, g in enumerate(board["ranking"], 1):
-        lines.append("| " + " | ".join([str(k), f"`{g['law']}`", str(g["cases"]),
-                                        str(g["failures"]), *_stat_cells(g, "gap"),
-                                        *_stat_cells(g, "gap_matched")]) + " |")
+        lines.append(_group_row(g, costs, k))
     return "\n".join(lines)
 
 
@@ -330,6 +414,8 @@ def _markdown(board) -> str:
 
     lib = board["library"]
     laws = [entry["law"] for entry in board["laws"]]
+    rule = board["completion_rule"]
+    costs = board.get("costs") or {}
     lines = [f"# Leaderboard: {lib['library']}", "",
              f"{board['done']} of {board['total']} cases"
              f"{'' if board['complete'] else ' (incomplete)'}, {len(laws)} laws; "
@@ -339,11 +425,16 @@ def _markdown(board) -> str:
              f"solved by {', '.join(lib['reference_code_versions'])}); options sha256 "
              f"{board['options_sha256'][:16]}...; simulator {board['simulator']['simulator']}.",
              "",
-             "gap = (J_M - J*)/J* in percent, J_M the law's integral of M.M over [0, T]. A "
-             "negative gap is a law that spent less than J* because it missed the target "
-             "state; gap_matched compares it with the optimum to the state it reached. "
-             "Statistics over the runs that did not fail; worst is the largest gap; failed "
-             "counts runs that diverged or raised.", ""]
+             f"A law **completes** a case when it arrives within {rule['attitude_tolerance_deg']:g}"
+             f" deg of qT with a rate within {rule['rate_tolerance_deg_s']:g} deg/s of wT at T "
+             "(the same tolerances for every law; `solvers/core/completion.py` says why). Laws "
+             "are ranked by the number of cases they completed, then by the median gap over "
+             "the cases they completed: a law that misses the target spends less than J* and "
+             "cannot win by it. gap = (J_M - J*)/J* in percent, J_M the law's integral of M.M "
+             "over [0, T]; failed counts runs that diverged or raised, n/a cases the law "
+             "declared outside its scope (not completed either); terminal errors over every run "
+             "that ended; CPU per update is the median CPU time of one update plus one command "
+             "on one case" + (f" ({costs_note(board)})" if costs else "") + ".", ""]
     tuned = [e for e in board["laws"] if e.get("options") or e.get("source", e["law"]) != e["law"]]
     if tuned:  # what a name stands for, where it is not a built-in with its defaults
         lines += ["Laws: " + "; ".join(
@@ -357,50 +448,70 @@ def _markdown(board) -> str:
         lines += ["gap_matched: against the optimum re-solved (`--resolve-optimum`) to the "
                   "terminal state each law reached. The re-solved J* differs from the table by "
                   f"at most {board['max_rel_diff_resolved_J_star']:.2e} relative.", ""]
-    lines += ["## All cases, ranked by median gap", "", _ranking_markdown(board), "",
-              "## By category", ""]
+    if board.get("figure"):
+        lines += [f"![gap against compute cost per law]({board['figure']})", ""]
+    lines += ["## All cases, ranked by completion, then median gap", "",
+              _ranking_markdown(board), "", "## By category", ""]
     for category in dict.fromkeys(g["group"] for g in board["by_category"]):
         lines += [f"### {category}", "", CATEGORIES.get(category, ""), "",
-                  "| law | cases | failed | gap median | gap p90 | gap worst | "
-                  "gap_matched median | gap_matched p90 | gap_matched worst |",
-                  "|---|---|---|---|---|---|---|---|---|"]
-        for g in board["by_category"]:
-            if g["group"] == category:
-                lines.append("| " + " | ".join([f"`{g['law']}`", str(g["cases"]),
-                                                str(g["failures"]), *_stat_cells(g, "gap"),
-                                                *_stat_cells(g, "gap_matched")]) + " |")
+                  _TABLE_HEAD, "|---" * 13 + "|"]
+        rows = sorted((g for g in board["by_category"] if g["group"] == category),
+                      key=_rank_key)
+        lines += [_group_row(g, costs) for g in rows]
         lines.append("")
-    lines += ["## Per case", "", "J* in N^2 m^2 s; gap per law (a status instead when the law "
-              "failed).", "",
+    lines += ["## Per case", "", "J* in N^2 m^2 s; gap per law, `(missed)` after a gap the "
+              "law did not complete, a status instead when it failed.", "",
               "| case | category | J* | " + " | ".join(f"`{law}`" for law in laws) + " |",
               "|---|---|---|" + "---|" * len(laws)]
     for c in board["cases"]:
         cells = []
         for law in laws:
             r = c["laws"].get(law, {})
-            cells.append(_pct(r.get("gap")) if r.get("gap") is not None else
-                         (r.get("status") or ""))
+            if r.get("gap") is not None:
+                cells.append(_pct(r["gap"]) + ("" if r.get("completed") else " (missed)"))
+            else:
+                cells.append(r.get("status") or "")
         lines.append(f"| {c['case']} | {c['category']} | {c['J_star']:.6g} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
+def costs_note(board):
+    """Where the CPU figures come from (the leaderboard's timing pass)."""
+    cases = sorted({c for v in (board.get("costs") or {}).values() for c in v.get("cases", ())})
+    return (f"measured on {len(cases)} case{'s' if len(cases) != 1 else ''}, one per category, "
+            "each alone")
+
+
+_GROUP_COLUMNS = ("cases", "completed", "completion", "failures", "not_applicable",
+                  "incomplete")
+
+
 def _write(out, board):
     from .io import atomic_write_text, write_csv, write_json
 
-    columns = ["group_by", "group", "law", "cases", "failures"] + [
-        f"{m}_{s}" for m in _METRICS for s in ("n", "median", "p90", "worst")]
+    stats = _METRICS + _TERMINAL
+    columns = (["group_by", "group", "law", *_GROUP_COLUMNS]
+               + [f"{m}_{s}" for m in stats for s in ("n", "median", "p90", "worst")]
+               + ["cpu_per_update_s", "cpu_setup_s"])
+    costs = board.get("costs") or {}
     table = []
     for by, groups in (("all", board["ranking"]), ("category", board["by_category"])):
         for g in groups:
-            table.append([by, g["group"], g["law"], g["cases"], g["failures"]] + [
-                (g.get(m) or {}).get(s) for m in _METRICS for s in ("n", "median", "p90",
-                                                                    "worst")])
+            cost = costs.get(g["law"]) or {}
+            table.append([by, g["group"], g["law"], *(g[c] for c in _GROUP_COLUMNS)] + [
+                (g.get(m) or {}).get(s) for m in stats for s in ("n", "median", "p90",
+                                                                  "worst")]
+                + [cost.get("cpu_per_update_s"), cost.get("cpu_setup_s")])
     lib = board["library"]
     comments = [f"slewbench {board['version']} git {board['git_commit']}",
                 f"{lib['library']} reference sha256 {lib['reference_sha256']}",
                 f"options sha256 {board['options_sha256']}",
-                "gaps as fractions: (J_M - J*)/J*"]
+                "gaps as fractions: (J_M - J*)/J*, over completed runs; completion rule "
+                f"{board['completion_rule']}"]
     write_csv(out / "leaderboard.csv", columns, table, comments)
+    from .figures import pareto_figure, save_png
+
+    save_png(pareto_figure(board), out / "leaderboard.png")
     write_json(out / "leaderboard.json", board)
     atomic_write_text(out / "leaderboard.md", _markdown(board))

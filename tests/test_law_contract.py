@@ -718,6 +718,8 @@ def test_cpu_per_update_is_one_update_plus_one_command(tmp_path, short_case):
     reference = simulate(case, f"{path}:RestToRestOnly")
     assert 0.0045 <= reference.cpu_per_update_s < 0.0045 + 0.002
     assert 0.0 <= reference.cpu_setup_s < 0.01
-    (batched,) = simulate_batch([case], f"{path}:RestToRestOnly")
-    assert batched.cpu_per_update_s is None and batched.cpu_setup_s is None
+    (alone,) = simulate_batch([case], f"{path}:RestToRestOnly")  # a batch of one: timed too
+    assert 0.0045 <= alone.cpu_per_update_s < 0.0045 + 0.002
+    batched = simulate_batch([case, case], f"{path}:RestToRestOnly")
+    assert all(r.cpu_per_update_s is None and r.cpu_setup_s is None for r in batched)
     assert reference.metrics()["cpu_per_update_s"] == reference.cpu_per_update_s

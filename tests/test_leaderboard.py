@@ -67,9 +67,17 @@ def test_plugin_law_gets_the_J_M_of_run_and_gaps_against_the_table(example_on_pa
     # the tables: every law over all cases, and per category
     assert {g["law"] for g in board["ranking"]} == {"lagrange", NAME}
     for g in board["ranking"]:
-        gaps = sorted(c["laws"][g["law"]]["gap"] for c in board["cases"])
-        assert g["gap"]["worst"] == pytest.approx(gaps[-1])
-        assert g["gap"]["median"] == pytest.approx(sum(gaps) / 2)
+        # gap statistics are over the cases the law completed (solvers/core/completion.py)
+        records = [c["laws"][g["law"]] for c in board["cases"]]
+        gaps = sorted(r["gap"] for r in records if r["completed"])
+        assert g["completed"] == len(gaps) == sum(
+            r["err_T_deg"] <= 0.1 and r["rate_err_T_deg_s"] <= 0.1 for r in records)
+        assert g["gap"]["n"] == len(gaps)
+        if gaps:
+            assert g["gap"]["worst"] == pytest.approx(gaps[-1])
+            assert g["gap"]["median"] == pytest.approx(gaps[len(gaps) // 2] if len(gaps) % 2
+                                                       else sum(gaps[len(gaps) // 2 - 1:
+                                                                     len(gaps) // 2 + 1]) / 2)
         assert g["failures"] == 0 and g["gap_matched"]["n"] == 0
     # categories in library order, each with every law
     assert [g["group"] for g in board["by_category"]] == ["analytic-principal"] * 2 + ["agile"] * 2
@@ -79,7 +87,7 @@ def test_plugin_law_gets_the_J_M_of_run_and_gaps_against_the_table(example_on_pa
     assert board["computed_by"] == [f"slewbench {board['version']} git {board['git_commit']}"]
     assert len(board["library"]["reference_sha256"]) == 64
     text = (tmp_path / "board" / "leaderboard.md").read_text()
-    assert "## All cases, ranked by median gap" in text and "### agile" in text
+    assert "## All cases, ranked by completion, then median gap" in text and "### agile" in text
     csv_lines = (tmp_path / "board" / "leaderboard.csv").read_text().splitlines()
     assert csv_lines[0].startswith("# slewbench ")
     assert sum(not line.startswith("#") for line in csv_lines) == 1 + 2 + 2 * 2

@@ -11,12 +11,27 @@ import math
 
 import numpy as np
 
-__all__ = ["aggregates", "aggregate_markdown", "GAP_METRICS"]
+__all__ = ["aggregates", "aggregate_markdown", "summary_statistics", "GAP_METRICS"]
 
 GAP_METRICS = ("gap", "gap_matched")
 
 
-def _stats(values):
+def summary_statistics(values):
+    """``{"n", "median", "p90", "worst"}`` of the finite values (``None`` if there are none).
+
+    The one definition of the statistics every table of a sweep and of the leaderboard
+    reports: the median, the 90th percentile (numpy's linear interpolation) and the worst,
+    the largest value.
+
+    Parameters
+    ----------
+    values : iterable of float or None
+        ``None`` and non-finite values are left out.
+
+    Returns
+    -------
+    dict or None
+    """
     arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
     if arr.size == 0:
         return None
@@ -96,7 +111,7 @@ def aggregates(rows, spec, laws, with_optimum) -> list[dict]:
             entries = []
             for label in order:
                 for law in laws:
-                    st = _stats(groups[label][law])
+                    st = summary_statistics(groups[label][law])
                     entries.append({"bin": label, "law": law,
                                     "cases": groups[label]["_count"].get(law, 0),
                                     **(st or {"n": 0, "median": None, "p90": None,

@@ -174,12 +174,12 @@ class SimulationResult:
         law's updates plus the median of its commands (one measurement taken, one torque
         computed). The number of command calls per segment is the integrator's business (an
         adaptive integrator asks hundreds of times), so a cycle counts one; the integrator's
-        own work is not included. Measured by the reference simulator only (``None`` from the
-        batched one, where one call serves a whole batch).
+        own work is not included. Measured where one call serves one case: by the reference
+        simulator, and by the batched one on a batch of one (``None`` from a larger batch).
     cpu_setup_s : float or None
         CPU time (s) of the law's one-off work per case: its construction (a planning law's
-        optimum, say) and ``start``. Measured by the reference simulator when the law is
-        given as a spec or class (``None`` otherwise).
+        optimum, say) and ``start``. Measured as ``cpu_per_update_s`` is, when the law is
+        given as a spec or class (``None`` for a law constructed beforehand).
     """
 
     law: str
@@ -838,7 +838,9 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
 
 def _run(b, law, integrator, options, seeds, histories, started, given, setup):
     n, T, dt = b.n, b.duration, b.sample_period
-    guarded = law = GuardedLaw(law, n, T, timed=getattr(integrator, "times_law", False))
+    # CPU per case is measured where one call serves one case: always in the reference
+    # simulator, and in the batched one on a batch of one
+    guarded = law = GuardedLaw(law, n, T, timed=getattr(integrator, "times_law", False) or n == 1)
     limited = b.has_actuator_limit
     if limited:  # the integrators get the delivered torque; without a limit nothing changes
         law = ActuatedLaw(law, b)
