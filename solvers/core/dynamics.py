@@ -279,6 +279,7 @@ class TargetMotion:
                     else None for span in spans]
             self._pieces.append((y0, sols))
         self._T = T
+        self._last_t, self._last = None, None
 
     def __call__(self, t):
         """The target's attitude, body rate and body acceleration at ``t``.
@@ -298,6 +299,8 @@ class TargetMotion:
             Body acceleration of the torque-free motion (rad/s^2, target body axes).
         """
         t = float(t)
+        if t == self._last_t:  # a fixed-step integrator asks for each stage time twice
+            return tuple(a.copy() for a in self._last)
         if not self.t_start - 1e-9 <= t <= self.t_end + 1e-9:
             raise ValueError(f"t = {t:.6g} s is outside [{self.t_start:.6g}, "
                              f"{self.t_end:.6g}] s")
@@ -309,7 +312,8 @@ class TargetMotion:
         q, w = quat_normalize(y[:, :4]), y[:, 4:7]
         w_dot = angular_acceleration(self._inertia, self._inertia_inv, self._bias, w,
                                      np.zeros_like(w))
-        return q, w, w_dot
+        self._last_t, self._last = t, (q, w, w_dot)
+        return q.copy(), w.copy(), w_dot.copy()
 
 
 def implied_target_rate(qT, qT_next, inertia, bias, dt):
