@@ -17,27 +17,34 @@ from solvers.optimal_control import problem  # noqa: E402
 from solvers.optimal_control.problem import (N_PARAMETERS, ControlBound, SlewParameters,  # noqa: E402
                                              dynamics_function, scaled_parameters)
 
-RNG = np.random.default_rng(20261213)
+
+def _rng(test):
+    """The generator of one test (seed 20261213 and the test's number): never one shared by
+    the module, whose draws, and so what each test checks, would depend on which tests ran
+    before it."""
+    return np.random.default_rng((20261213, test))
+
+
 INERTIA = np.array([[12.0, 0.4, -0.3], [0.4, 9.0, 0.2], [-0.3, 0.2, 15.0]])
 BIAS = np.array([0.3, -0.2, 0.5])
 T = 40.0
 
 
-def _random_state():
-    q = quat_from_rotvec(RNG.normal(size=3))
-    w = 0.05 * RNG.normal(size=3)
-    M = 0.2 * RNG.normal(size=3)
+def _random_state(rng):
+    q = quat_from_rotvec(rng.normal(size=3))
+    w = 0.05 * rng.normal(size=3)
+    M = 0.2 * rng.normal(size=3)
     return q, w, M
 
 
-def _parameters():
-    q0, w0, _ = _random_state()
-    qT, wT, _ = _random_state()
+def _parameters(rng):
+    q0, w0, _ = _random_state(rng)
+    qT, wT, _ = _random_state(rng)
     return scaled_parameters(INERTIA, BIAS, T, q0, w0, qT, wT)
 
 
 def test_named_layout_round_trip_numeric_and_symbolic():
-    p, ic = _parameters()
+    p, ic = _parameters(_rng(1))
     assert p.shape == (N_PARAMETERS,) and ic == pytest.approx(np.trace(INERTIA) / 3)
     named = SlewParameters.from_vector(p)
     # hand-made: each field is its physical value in the scaled variables
@@ -57,8 +64,9 @@ def test_named_layout_round_trip_numeric_and_symbolic():
 
 @pytest.mark.parametrize("s", [None, 1.0, 0.7])
 def test_dynamics_match_the_numeric_core(s):
-    p, ic = _parameters()
-    q, w, M = _random_state()
+    rng = _rng(2)
+    p, ic = _parameters(rng)
+    q, w, M = _random_state(rng)
     S = np.concatenate([q, T * w])
     U = M * T**2 / ic
     scale = 1.0 if s is None else s
@@ -91,7 +99,7 @@ def test_kinematics_by_central_differences_of_an_exact_rotation():
 
 
 def test_boundary_conditions_and_sign():
-    p, _ = _parameters()
+    p, _ = _parameters(_rng(3))
     named = SlewParameters.from_vector(p)
     S0 = np.concatenate([named.q0, named.w0])
     assert np.max(np.abs(np.array(ca.evalf(problem.initial_conditions(ca.DM(S0), named))))) == 0
@@ -107,7 +115,7 @@ def test_boundary_conditions_and_sign():
 
 
 def test_control_bound_scaling():
-    p, ic = _parameters()
+    p, ic = _parameters(_rng(4))
     _, scale = SlewParameters.scaled(INERTIA, BIAS, T, [0, 0, 0, 1], np.zeros(3),
                                      [0, 0, 0, 1], np.zeros(3))
     assert scale.torque == pytest.approx(ic / T**2) and scale.cost == pytest.approx(ic**2 / T**3)

@@ -60,7 +60,8 @@ BUILTIN_LAWS = {
     "lagrange": "solvers.laws.lagrange:LagrangeLaw",
     "osculating": "solvers.laws.osculating:OsculatingLaw",
     "osculating-fd": "solvers.laws.osculating_fd:OsculatingFDLaw",
-    # the field's standard contenders: quaternion-feedback, eigen-axis-ramp
+    "quaternion-feedback": "solvers.laws.quaternion_feedback:QuaternionFeedbackLaw",
+    "eigen-axis-ramp": "solvers.laws.eigen_axis_ramp:EigenAxisRampLaw",
     # the planning contenders: tvlqr, nmpc
 }
 #: The built-in laws' names.
