@@ -11,7 +11,7 @@ import argparse
 import os
 import re
 
-from solvers.laws import DEFAULT_LAWS
+from solvers.laws import DEFAULT_LAWS, LAW_NAMES
 
 from .errors import InputError
 
@@ -119,8 +119,8 @@ def add_law_options(parser, laws_default=None, laws_help=None):
         Help of ``--laws``.
     """
     parser.add_argument("--laws", default=laws_default,
-                        help=laws_help or "comma-separated laws to run: built-in (lagrange, "
-                                          "osculating, osculating-fd), an installed plug-in's "
+                        help=laws_help or "comma-separated laws to run: built-in ("
+                                          + ", ".join(LAW_NAMES) + "), an installed plug-in's "
                                           "entry-point name, or a plug-in spec module:Class or "
                                           "path/to/file.py:Class")
     parser.add_argument("--law-option", action="append", default=[], metavar="LAW.KEY=VALUE",

@@ -6,12 +6,16 @@ simulators drive it through the same loop. The contract, what the loop checks an
 method is called are in :mod:`solvers.laws.base`; how laws are found (built-in names, entry
 points of the group ``slewbench.laws``, ``module:Class`` and ``file.py:Class`` specs, classes
 from Python) and how their options are validated are in :mod:`solvers.laws.registry`.
-The built-in laws are :mod:`solvers.laws.lagrange`, :mod:`solvers.laws.osculating` and
-:mod:`solvers.laws.osculating_fd`.
+The built-in laws (:data:`BUILTIN_LAWS`): the paper's :mod:`solvers.laws.lagrange`, the
+osculating law :mod:`solvers.laws.osculating` and its attitude-only peer
+:mod:`solvers.laws.osculating_fd`; the field's standard contenders
+:mod:`solvers.laws.quaternion_feedback` and :mod:`solvers.laws.eigen_axis_ramp`; and the
+planning contenders :mod:`solvers.laws.tvlqr` and :mod:`solvers.laws.nmpc`.
 """
 
 from .base import CaseBatch, LawContractError, LawDiverged, SlewLaw, divergence_reasons
 from .registry import (
+    BUILTIN_LAWS,
     DEFAULT_LAWS,
     ENTRY_POINT_GROUP,
     LAW_NAMES,
@@ -32,4 +36,4 @@ from .registry import (
 __all__ = ["SlewLaw", "LawDiverged", "LawContractError", "LawSpecError", "LawOptionError", "LawSpec",
            "LawPluginWarning", "get_law", "resolve_law", "resolve_laws", "registered_laws",
            "available_laws", "installed_entry_points", "law_option_defaults", "law_file_name",
-           "LAW_NAMES", "DEFAULT_LAWS", "ENTRY_POINT_GROUP", "CaseBatch", "divergence_reasons"]
+           "BUILTIN_LAWS", "LAW_NAMES", "DEFAULT_LAWS", "ENTRY_POINT_GROUP", "CaseBatch", "divergence_reasons"]

@@ -392,7 +392,7 @@ class GuardedLaw:
         ----------
         q_prior : ndarray, shape (n, p, 4)
         """
-        return self._clocked(self.law.start, q_prior)
+        self._clocked(self.law.start, q_prior)
 
     def __getattr__(self, name):
         # name, uses_rate, prior_samples, start, state_feedback, time_scale, options: the law's
