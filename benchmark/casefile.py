@@ -21,6 +21,18 @@ A case file holds one slew. The schema (every key below, nothing else)::
     [actuator]                            # optional: without it the torque is unbounded
     max_torque = 0.3                      # N m: bound on |M| (Euclidean norm) ...
     # max_torque = [50.0, 50.0, 50.0]     # ... or one bound per body axis (box)
+    scale_error = [0.01, -0.005, 0.0]     # optional: scale-factor error per body axis
+    misalignment_deg = [0.1, 0.0, 0.0]    # optional: misalignment rotation vector, deg
+    [model]                               # optional: what the laws believe (default: [body])
+    inertia = [4600.0, 2450.0, 1500.0]    # kg m^2, principal moments or a 3x3 matrix
+    momentum_bias = [0.0, 0.0, 0.0]       # N m s; optional, default [body]'s
+
+``[body]`` is the truth, which the simulators integrate and the optimum is computed for;
+``[model]`` is what the laws are given (:mod:`solvers.core.case`, *Truth and model*). It obeys
+the rules of ``[body]`` (``body.allow_unphysical_inertia`` applies to both); without it the
+laws see ``[body]`` and the case hashes as it always did. The actuator's ``scale_error`` and
+``misalignment_deg`` (the delivered torque is ``diag(1 + s) R_mis`` times the command, before
+saturation) are the truth's too; ``[actuator]`` needs at least one of its three keys.
 
 Conventions: quaternions ``[x, y, z, w]``, scalar last, rotation from the inertial frame to the
 body frame; rates are body rates in **deg/s in the file** and rad/s in the
@@ -80,8 +92,9 @@ _BUILTIN_DIR = _REPO / "cases"
 
 # Key -> required?  Order is the order of the schema (and of dump_case).
 _TOP_KEYS = {"name": True, "description": False, "source": False, "body": True, "slew": True,
-             "actuator": False}
-_ACTUATOR_KEYS = {"max_torque": True}
+             "actuator": False, "model": False}
+_ACTUATOR_KEYS = {"max_torque": False, "scale_error": False, "misalignment_deg": False}
+_MODEL_KEYS = {"inertia": True, "momentum_bias": False}
 _BODY_KEYS = {"inertia": True, "momentum_bias": False, "allow_unphysical_inertia": False}
 _SLEW_KEYS = {
     "duration": True,
@@ -99,6 +112,10 @@ CASE_FIELD_IN_FILE = {
     "allow_unphysical_inertia": "body.allow_unphysical_inertia",
     "target": "slew",
     "max_torque": "actuator.max_torque",
+    "actuator_scale_error": "actuator.scale_error",
+    "actuator_misalignment": "actuator.misalignment_deg",
+    "model_inertia": "model.inertia",
+    "model_momentum_bias": "model.momentum_bias",
     **{key: f"slew.{key}" for key in _SLEW_KEYS},
 }
 
@@ -351,14 +368,35 @@ class _Reader(TomlReader):
             target["wT"] = np.radians(self.vector(slew["wT"], "slew.wT", 3,
                                                   "a body rate (deg/s)"))
         max_torque = None
+        errors = {}
         if "actuator" in data:
             actuator = self.table(data["actuator"], "actuator", _ACTUATOR_KEYS)
-            max_torque = self.max_torque(actuator["max_torque"], "actuator.max_torque")
+            if not actuator:
+                raise self.error("actuator", "an [actuator] table needs max_torque, "
+                                             "scale_error or misalignment_deg")
+            if "max_torque" in actuator:
+                max_torque = self.max_torque(actuator["max_torque"], "actuator.max_torque")
+            if "scale_error" in actuator:
+                errors["actuator_scale_error"] = self.vector(
+                    actuator["scale_error"], "actuator.scale_error", 3,
+                    "a scale-factor error per body axis [s1, s2, s3]")
+            if "misalignment_deg" in actuator:
+                errors["actuator_misalignment"] = np.radians(self.vector(
+                    actuator["misalignment_deg"], "actuator.misalignment_deg", 3,
+                    "a misalignment rotation vector (deg)"))
+        model = {}
+        if "model" in data:
+            table = self.table(data["model"], "model", _MODEL_KEYS)
+            model["model_inertia"] = self.inertia(table["inertia"], "model.inertia")
+            if "momentum_bias" in table:
+                model["model_momentum_bias"] = self.vector(
+                    table["momentum_bias"], "model.momentum_bias", 3,
+                    "a momentum bias [hx, hy, hz] (N m s)")
         try:
             return Case.build(
                 name, inertia, duration, sample_period, q0, w0, qT, momentum_bias=bias,
                 description=description, source=source, allow_unphysical_inertia=allow,
-                max_torque=max_torque, **target,
+                max_torque=max_torque, **target, **model, **errors,
             )
         except CaseError as exc:
             raise self.error(CASE_FIELD_IN_FILE.get(exc.field, exc.field), exc.message) from None
@@ -466,14 +504,7 @@ def dump_case(case: Case) -> str:
     if not _NAME_RE.match(case.name):
         raise ValueError(f"case name {case.name!r} cannot be written to a case file: use "
                          "letters, digits, '-' and '_' only")
-    inertia = np.asarray(case.inertia, dtype=float)
-    off_diagonal = inertia[~np.eye(3, dtype=bool)]
-    if np.all(off_diagonal == 0.0):
-        inertia_text = _toml_array(np.diag(inertia))
-        inertia_comment = "kg m^2, principal moments"
-    else:
-        inertia_text = "[" + ", ".join(_toml_array(row) for row in inertia) + "]"
-        inertia_comment = "kg m^2, body axes"
+    inertia_text, inertia_comment = _inertia_text(case.inertia)
     lines = [
         f"name = {_toml_string(case.name)}",
         f"description = {_toml_string(case.description)}",
@@ -497,14 +528,34 @@ def dump_case(case: Case) -> str:
                      "  # attitude at T + sample_period")
     else:
         lines.append(f"wT = {_toml_array(_deg_for_file(case.wT))}  # deg/s, body axes")
+    if case.actuator is not None or case.actuator_error is not None:
+        lines += ["", "[actuator]"]
     if case.actuator is not None:
         limit = case.actuator
         if limit.kind == "norm":
             text, comment = _toml_float(limit.norm_bound), "N m, bound on |M| (Euclidean norm)"
         else:
             text, comment = _toml_array(limit.box_bound), "N m, one bound per body axis"
-        lines += ["", "[actuator]", f"max_torque = {text}  # {comment}"]
+        lines += [f"max_torque = {text}  # {comment}"]
+    if case.actuator_error is not None:
+        error = case.actuator_error
+        lines += [f"scale_error = {_toml_array(error.scale)}  # relative, per body axis",
+                  f"misalignment_deg = {_toml_array(_deg_for_file(error.misalignment))}"
+                  "  # rotation vector, deg"]
+    if case.model is not None:
+        lines += ["", "[model]  # what the laws believe; [body] is the truth",
+                  f"inertia = {_inertia_text(case.model.inertia)[0]}  # "
+                  f"{_inertia_text(case.model.inertia)[1]}",
+                  f"momentum_bias = {_toml_array(case.model.momentum_bias)}  # N m s, body axes"]
     return "\n".join(lines) + "\n"
+
+
+def _inertia_text(inertia):
+    """``(TOML text, comment)`` of an inertia: its diagonal if it is diagonal, else the matrix."""
+    inertia = np.asarray(inertia, dtype=float)
+    if np.all(inertia[~np.eye(3, dtype=bool)] == 0.0):
+        return _toml_array(np.diag(inertia)), "kg m^2, principal moments"
+    return "[" + ", ".join(_toml_array(row) for row in inertia) + "]", "kg m^2, body axes"
 
 
 def _toml_float(x) -> str:

@@ -16,6 +16,13 @@ kept). The bounded optimal-control problem uses the same two sets as constraints
 
 Arrays carry a leading case axis so a batch of cases with different limits (or none) saturates
 in one call: a missing bound is ``inf``.
+
+An actuator also errs (:class:`ActuatorError`, ``[actuator] scale_error`` and
+``misalignment_deg`` of a case file): a scale-factor error ``s_i`` per body axis and a small
+misalignment rotation ``R_mis``, so that the torque it would deliver for a command ``M_c`` is
+``diag(1 + s) R_mis M_c``, and saturation applies to that torque (the limit is the
+actuator's, whatever it was asked). Both are the truth's, never a law's: the simulation loop
+applies them (:class:`solvers.simulators.loop.ActuatedLaw`); zero by default.
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ActuatorLimit", "saturate_torque", "SATURATION_RTOL"]
+__all__ = ["ActuatorLimit", "ActuatorError", "saturate_torque", "SATURATION_RTOL"]
 
 #: A command counts as saturated when it exceeds the bound by more than this relative margin;
 #: commands that sit exactly on the bound (as a bang-bang optimum does) are not clipped.
@@ -117,6 +124,109 @@ class ActuatorLimit:
         if self.kind == "norm":
             return f"|M| <= {self.norm_bound:g} N m"
         return "|M_i| <= [" + ", ".join(f"{b:g}" for b in self.box_bound) + "] N m"
+
+
+@dataclasses.dataclass(frozen=True)
+class ActuatorError:
+    """How the actuator errs: delivered torque ``diag(1 + s) R_mis M_c`` for a command ``M_c``.
+
+    Build one with :meth:`from_values`, which validates (and returns ``None`` for no error);
+    the fields are read-only tuples.
+
+    Attributes
+    ----------
+    scale : tuple of float
+        Scale-factor errors ``s_i`` per body axis (relative: 0.01 delivers 1 % more torque on
+        that axis); each ``1 + s_i > 0``.
+    misalignment : tuple of float
+        The misalignment rotation ``R_mis`` as a rotation vector (rad, body axes): the
+        delivered torque is the command turned about this axis by its length.
+    """
+
+    scale: tuple
+    misalignment: tuple
+
+    @classmethod
+    def from_values(cls, scale=None, misalignment=None) -> "ActuatorError | None":
+        """The error of the given scale factors and misalignment, or ``None`` if both are zero.
+
+        Parameters
+        ----------
+        scale : array_like of 3 float, optional
+            Scale-factor errors ``s_i`` (relative), default zero.
+        misalignment : array_like of 3 float, optional
+            Misalignment rotation vector (rad, body axes), default zero; its length below pi.
+
+        Returns
+        -------
+        ActuatorError or None
+            ``None`` when every value is zero (an exact actuator: the loop then leaves the
+            torque untouched, bit for bit).
+
+        Raises
+        ------
+        ValueError
+            With a message in the user's terms (the caller names the field): not three finite
+            numbers, a scale error ``<= -1`` (the axis would deliver nothing or reverse), or a
+            misalignment of pi rad or more.
+        """
+        s = _three("scale error", scale)
+        m = _three("misalignment", misalignment)
+        bad = np.flatnonzero(s <= -1.0)
+        if bad.size:
+            raise ValueError(f"element {int(bad[0])} is {s[bad[0]]:g}: a scale error must be "
+                             "> -1 (1 + s is the share of the command the axis delivers)")
+        if float(np.linalg.norm(m)) >= math.pi:
+            raise ValueError(f"misalignment of {math.degrees(float(np.linalg.norm(m))):g} deg: "
+                             "must be below 180 deg")
+        if not (np.any(s) or np.any(m)):
+            return None
+        return cls(tuple(float(v) + 0.0 for v in s), tuple(float(v) + 0.0 for v in m))
+
+    @property
+    def misalignment_deg(self) -> list:
+        """The misalignment rotation vector in degrees (as a case file writes it)."""
+        return [math.degrees(v) for v in self.misalignment]
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``diag(1 + s) R_mis`` (3, 3): delivered torque = matrix @ command (before saturation)."""
+        from .attitude import quat_from_rotvec, rotation_matrix
+
+        rotation = rotation_matrix(quat_from_rotvec(np.asarray(self.misalignment, dtype=float)))
+        return (1.0 + np.asarray(self.scale, dtype=float))[:, None] * rotation
+
+    def as_dict(self) -> dict:
+        """The error as recorded in results files.
+
+        Returns
+        -------
+        dict
+            ``scale_error`` (relative, per body axis) and ``misalignment_deg`` (rotation
+            vector, deg).
+        """
+        return {"scale_error": list(self.scale), "misalignment_deg": self.misalignment_deg}
+
+    def __str__(self) -> str:
+        return ("scale error [" + ", ".join(f"{v:g}" for v in self.scale) + "], misalignment ["
+                + ", ".join(f"{v:g}" for v in self.misalignment_deg) + "] deg")
+
+
+def _three(what, values) -> np.ndarray:
+    if values is None:
+        return np.zeros(3)
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"expected three numbers ({what} per body axis), got {values!r}") \
+            from None
+    if arr.shape != (3,):
+        raise ValueError(f"expected three numbers ({what} per body axis), got an array of "
+                         f"shape {arr.shape}")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise ValueError(f"element {int(bad[0])} is {arr[bad[0]]}; values must be finite")
+    return arr
 
 
 def _positive_torque(value, where) -> float:

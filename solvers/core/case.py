@@ -41,6 +41,27 @@ The rules:
   the same;
 * exactly one of ``qT_next`` and ``wT``, and a ``qT_next`` that a torque-free motion reaches;
 * ``max_torque`` (the actuator limit), when given, one positive finite number or three.
+
+Truth and model
+---------------
+The body above (``inertia``, ``momentum_bias``) is the **truth**: what both simulators
+integrate and what the optimum (and so every gap) is computed for. A case may also hold a
+**model** (``model_inertia``, ``model_momentum_bias`` of :meth:`Case.build`; ``[model]`` of a
+case file): what the laws believe. :attr:`Case.model` is then a case of its own, built by
+:meth:`Case.build` from the model body and this case's boundary data, so the model obeys the
+same rules as the body (:func:`check_body`: symmetric, positive definite, the triangle
+inequality unless the case allows unphysical inertia, the momentum-bias limit), and its
+derived target datum is derived with the model: a case that gives ``qT_next`` lets the laws
+derive ``wT`` from their model, a case that gives ``wT`` lets them derive ``qT_next``. The loop
+constructs a law on :meth:`CaseBatch.model_batch` (a batch of :meth:`Case.model_case`), so
+``self.cases`` of a law holds the model and the truth never reaches it. A case without a model
+is its own model: the same object, the same hash, the same results.
+
+A case may also hold an **actuator error** (:class:`~solvers.core.actuator.ActuatorError`:
+``actuator_scale_error``, ``actuator_misalignment``): the truth's, applied by the loop before
+saturation, never seen by a law (the model's actuator is exact). A model and an actuator error
+enter :meth:`Case.defining_data` (and the hash) only when present: every case without them
+hashes as before they existed.
 """
 
 from __future__ import annotations
@@ -54,7 +75,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .actuator import ActuatorLimit
+from .actuator import ActuatorError, ActuatorLimit
 from .attitude import eigen_angle, quat_normalize
 from .dynamics import implied_target_rate, propagate_torque_free
 
@@ -62,6 +83,7 @@ __all__ = [
     "Case",
     "CaseBatch",
     "CaseError",
+    "check_body",
     "canonical_unit_quaternion",
     "principal_moments",
     "satisfies_triangle_inequality",
@@ -87,8 +109,9 @@ class CaseError(ValueError):
     field : str
         The :class:`Case` field (argument of :meth:`Case.build`) at fault: ``"inertia"``,
         ``"momentum_bias"``, ``"duration"``, ``"sample_period"``, ``"q0"``, ``"w0"``, ``"qT"``,
-        ``"qT_next"``, ``"wT"``, ``"max_torque"`` or ``"target"`` (both or neither of
-        ``qT_next`` and ``wT``).
+        ``"qT_next"``, ``"wT"``, ``"max_torque"``, ``"model_inertia"``,
+        ``"model_momentum_bias"``, ``"actuator_scale_error"``, ``"actuator_misalignment"`` or
+        ``"target"`` (both or neither of ``qT_next`` and ``wT``).
     message : str
         What is wrong, in the user's terms and units; the same text whichever front end made
         the case.
@@ -270,42 +293,101 @@ def _unit_quaternion(field, values) -> np.ndarray:
     return canonical_unit_quaternion(q)
 
 
-def _checked_inertia(values, allow_unphysical) -> np.ndarray:
+def _checked_inertia(values, allow_unphysical, field="inertia") -> np.ndarray:
     shape_msg = "3 principal moments or a 3x3 matrix (kg m^2)"
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
-        raise CaseError("inertia", f"expected {shape_msg}, got {values!r}") from None
+        raise CaseError(field, f"expected {shape_msg}, got {values!r}") from None
     if arr.shape == (3,):
-        moments = _finite_array("inertia", arr, (3,), shape_msg)
+        moments = _finite_array(field, arr, (3,), shape_msg)
         if np.min(moments) <= 0.0:
-            raise CaseError("inertia", "inertia is not positive definite: principal moments "
-                                       f"must be positive, got {_fmt_list(moments)}")
+            raise CaseError(field, "inertia is not positive definite: principal moments "
+                                   f"must be positive, got {_fmt_list(moments)}")
         matrix = np.diag(moments)
     else:
-        matrix = _finite_array("inertia", arr, (3, 3), shape_msg)
+        matrix = _finite_array(field, arr, (3, 3), shape_msg)
         scale = float(np.max(np.abs(matrix)))
         asym = np.abs(matrix - matrix.T)
         if float(np.max(asym)) > _SYMMETRY_RTOL * scale:
             i, j = np.unravel_index(int(np.argmax(asym)), asym.shape)
-            raise CaseError("inertia", f"inertia matrix is not symmetric: [{i}][{j}] = "
-                                       f"{matrix[i, j]:g} but [{j}][{i}] = {matrix[j, i]:g}")
+            raise CaseError(field, f"inertia matrix is not symmetric: [{i}][{j}] = "
+                                   f"{matrix[i, j]:g} but [{j}][{i}] = {matrix[j, i]:g}")
         if not np.array_equal(matrix, matrix.T):
             matrix = 0.5 * (matrix + matrix.T)
         moments = np.linalg.eigvalsh(matrix)
         if np.min(moments) <= 0.0:
-            raise CaseError("inertia", "inertia matrix is not positive definite (principal "
-                                       f"moments {_fmt_list(moments)})")
+            raise CaseError(field, "inertia matrix is not positive definite (principal "
+                                   f"moments {_fmt_list(moments)})")
     k = _triangle_violation(moments)
     if k is not None and not allow_unphysical:
         a, b = (moments[j] for j in range(3) if j != k)
         raise CaseError(
-            "inertia",
+            field,
             f"principal moments {_fmt_list(moments)} violate the triangle inequality "
             f"({moments[k]:g} > {a:g} + {b:g}); no rigid body has them (set "
             "allow_unphysical_inertia = true to run it anyway, as paper-3 does)",
         )
     return matrix
+
+
+def check_body(inertia, momentum_bias=None, allow_unphysical_inertia=False,
+               fields=("inertia", "momentum_bias")):
+    """The rules of a rigid body, the one rule set of a case's body and of its model.
+
+    Parameters
+    ----------
+    inertia : array_like, shape (3,) or (3, 3)
+        Principal moments or the inertia matrix (kg m^2, body axes).
+    momentum_bias : array_like, shape (3,), optional
+        Momentum bias (N m s, body axes); default zero.
+    allow_unphysical_inertia : bool
+        Waive the triangle inequality of the principal moments.
+    fields : (str, str)
+        How a :class:`CaseError` names the inertia and the bias (``"model_inertia"``,
+        ``"model_momentum_bias"`` for a model).
+
+    Returns
+    -------
+    inertia : ndarray, shape (3, 3)
+        The inertia matrix (symmetrised within the symmetry tolerance).
+    momentum_bias : ndarray, shape (3,)
+        The bias.
+
+    Raises
+    ------
+    CaseError
+        The first rule broken (module docstring): shapes, finiteness, symmetry, positive
+        definiteness, the triangle inequality, ``|h| / I_min <= 1 rad/s``.
+    """
+    inertia_field, bias_field = fields
+    inertia = _checked_inertia(inertia, bool(allow_unphysical_inertia), inertia_field)
+    bias = (np.zeros(3) if momentum_bias is None else
+            _finite_array(bias_field, momentum_bias, (3,),
+                          "a momentum bias [hx, hy, hz] (N m s)"))
+    nutation = float(np.linalg.norm(bias) / np.min(np.linalg.eigvalsh(inertia)))
+    if nutation > MAX_BIAS_RATE:
+        raise CaseError(bias_field,
+                        f"|h|/I_min = {nutation:.3g} rad/s exceeds {MAX_BIAS_RATE:g} rad/s: "
+                        "the bias would spin the body faster than any slew (check the "
+                        "units: N m s)")
+    return inertia, bias
+
+
+_MODEL_FIELDS = {"inertia": "model_inertia", "momentum_bias": "model_momentum_bias"}
+
+
+def _actuator_error(scale, misalignment):
+    """The :class:`ActuatorError` (or None) of the build arguments; a bad one names its field."""
+    try:
+        ActuatorError.from_values(scale=scale)
+    except ValueError as exc:
+        raise CaseError("actuator_scale_error", str(exc)) from None
+    try:
+        ActuatorError.from_values(misalignment=misalignment)
+    except ValueError as exc:
+        raise CaseError("actuator_misalignment", str(exc)) from None
+    return ActuatorError.from_values(scale, misalignment)
 
 
 def _frozen(arr) -> np.ndarray:
@@ -363,6 +445,12 @@ class Case:
         Whether the triangle-inequality check of the principal moments was waived.
     actuator : ActuatorLimit or None
         The torque limit (N m, body axes), or None for unbounded torque.
+    model : Case or None
+        What the laws believe (module docstring, *Truth and model*): a case with the model's
+        inertia and momentum bias, this case's boundary data and limit, and its own derived
+        target datum; ``None`` when the laws know the body exactly.
+    actuator_error : ActuatorError or None
+        The actuator's scale-factor and misalignment errors (the truth's; ``None``: exact).
     """
 
     name: str
@@ -380,6 +468,8 @@ class Case:
     source: str = ""
     allow_unphysical_inertia: bool = False
     actuator: ActuatorLimit | None = None
+    model: "Case | None" = None
+    actuator_error: ActuatorError | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -399,6 +489,10 @@ class Case:
         source="",
         allow_unphysical_inertia=False,
         max_torque=None,
+        model_inertia=None,
+        model_momentum_bias=None,
+        actuator_scale_error=None,
+        actuator_misalignment=None,
     ) -> "Case":
         """Create a case, enforcing the rules of :mod:`solvers.core.case`.
 
@@ -428,6 +522,15 @@ class Case:
         max_torque : float or array_like of 3 float or ActuatorLimit, optional
             Actuator limit (N m): a bound on the torque norm ``|M|``, or one bound per body
             axis (a box). Default None: unbounded torque.
+        model_inertia : array_like, shape (3,) or (3, 3), optional
+            The model's inertia (what the laws believe, kg m^2); default the body's when a
+            model bias is given. Without both model arguments the case has no model.
+        model_momentum_bias : array_like, shape (3,), optional
+            The model's momentum bias (N m s); default the body's.
+        actuator_scale_error : array_like of 3 float, optional
+            Scale-factor error ``s_i`` per body axis (relative, each > -1); default zero.
+        actuator_misalignment : array_like of 3 float, optional
+            Misalignment rotation vector (rad, body axes); default zero.
 
         Returns
         -------
@@ -445,16 +548,7 @@ class Case:
             raise CaseError("allow_unphysical_inertia",
                             f"expected true or false, got {allow_unphysical_inertia!r}")
         allow = bool(allow_unphysical_inertia)
-        inertia = _checked_inertia(inertia, allow)
-        bias = (np.zeros(3) if momentum_bias is None else
-                _finite_array("momentum_bias", momentum_bias, (3,),
-                              "a momentum bias [hx, hy, hz] (N m s)"))
-        nutation = float(np.linalg.norm(bias) / np.min(np.linalg.eigvalsh(inertia)))
-        if nutation > MAX_BIAS_RATE:
-            raise CaseError("momentum_bias",
-                            f"|h|/I_min = {nutation:.3g} rad/s exceeds {MAX_BIAS_RATE:g} rad/s: "
-                            "the bias would spin the body faster than any slew (check the "
-                            "units: N m s)")
+        inertia, bias = check_body(inertia, momentum_bias, allow)
         duration = _positive_time("duration", duration)
         sample_period = _positive_time("sample_period", sample_period)
         n = round(duration / sample_period)
@@ -482,7 +576,7 @@ class Case:
             wT = _finite_array("wT", wT, (3,), "a body rate [wx, wy, wz] (rad/s)")
             qT_next, _ = propagate_torque_free(qT, wT, inertia, bias, sample_period)
             given = "wT"
-        return cls(
+        case = cls(
             name=str(name),
             inertia=_frozen(inertia),
             momentum_bias=_frozen(bias),
@@ -499,6 +593,88 @@ class Case:
             allow_unphysical_inertia=allow,
             actuator=actuator,
         )
+        error = _actuator_error(actuator_scale_error, actuator_misalignment)
+        if model_inertia is None and model_momentum_bias is None and error is None:
+            return case
+        return case._with(model_inertia, model_momentum_bias, error)
+
+    def _with(self, model_inertia, model_momentum_bias, error):
+        """This truth (unchanged, bit for bit) with a model built by the rules and an error."""
+        model = None
+        if model_inertia is not None or model_momentum_bias is not None:
+            inertia, bias = check_body(
+                self.inertia if model_inertia is None else model_inertia,
+                self.momentum_bias if model_momentum_bias is None else model_momentum_bias,
+                self.allow_unphysical_inertia, fields=("model_inertia", "model_momentum_bias"))
+            target = ({"qT_next": self.qT_next} if self.target_given == "qT_next"
+                      else {"wT": self.wT})
+            try:
+                model = Case.build(self.name, inertia, self.duration, self.sample_period,
+                                   self.q0, self.w0, self.qT, momentum_bias=bias,
+                                   description=self.description, source=self.source,
+                                   allow_unphysical_inertia=self.allow_unphysical_inertia,
+                                   max_torque=self.actuator, **target)
+            except CaseError as exc:  # the target datum under the model body
+                raise CaseError(_MODEL_FIELDS.get(exc.field, "model_inertia"),
+                                f"under the model body: {exc.message}") from None
+        return dataclasses.replace(self, model=model, actuator_error=error)
+
+    def with_model(self, model_inertia=None, model_momentum_bias=None) -> "Case":
+        """The same truth (bit for bit) with another model; no model when both are None.
+
+        Parameters
+        ----------
+        model_inertia : array_like, shape (3,) or (3, 3), optional
+            The model's inertia (kg m^2); default the body's.
+        model_momentum_bias : array_like, shape (3,), optional
+            The model's momentum bias (N m s); default the body's.
+
+        Returns
+        -------
+        Case
+            The actuator error is kept.
+
+        Raises
+        ------
+        CaseError
+            ``model_inertia`` or ``model_momentum_bias`` breaking a rule of :func:`check_body`.
+        """
+        return self._with(model_inertia, model_momentum_bias, self.actuator_error)
+
+    def with_actuator_error(self, scale=None, misalignment=None) -> "Case":
+        """The same truth and model with another actuator error (none when both are zero).
+
+        Parameters
+        ----------
+        scale : array_like of 3 float, optional
+            Scale-factor errors per body axis (relative, each > -1).
+        misalignment : array_like of 3 float, optional
+            Misalignment rotation vector (rad, body axes).
+
+        Returns
+        -------
+        Case
+
+        Raises
+        ------
+        CaseError
+            ``actuator_scale_error`` or ``actuator_misalignment`` out of range.
+        """
+        return dataclasses.replace(self, actuator_error=_actuator_error(scale, misalignment))
+
+    def model_case(self) -> "Case":
+        """What the laws are constructed on: :attr:`model`, or the case itself without one.
+
+        Returns
+        -------
+        Case
+            A case without a model or actuator error.
+        """
+        if self.model is None and self.actuator_error is None:
+            return self
+        if self.model is not None:
+            return self.model
+        return dataclasses.replace(self, actuator_error=None)
 
     def with_sample_period(self, sample_period: float) -> "Case":
         """Same body and (q0, w0, qT, wT); qT_next recomputed for the new sample period.
@@ -525,7 +701,8 @@ class Case:
 
         Accepts the keyword arguments of :meth:`build` except ``qT_next``; every rule of
         :meth:`build` applies to the result. ``allow_unphysical_inertia`` and the actuator limit
-        are kept unless given (``max_torque=None`` removes the limit).
+        are kept unless given (``max_torque=None`` removes the limit), and so are the model and
+        the actuator error.
 
         Parameters
         ----------
@@ -545,11 +722,16 @@ class Case:
         """
         if "qT_next" in changes:
             raise ValueError("with_changes keeps wT and recomputes qT_next; pass wT instead")
+        error = self.actuator_error
         fields = dict(
             name=self.name, inertia=self.inertia, duration=self.duration,
             sample_period=self.sample_period, q0=self.q0, w0=self.w0, qT=self.qT, wT=self.wT,
             momentum_bias=self.momentum_bias, description=self.description, source=self.source,
             allow_unphysical_inertia=self.allow_unphysical_inertia, max_torque=self.actuator,
+            model_inertia=None if self.model is None else self.model.inertia,
+            model_momentum_bias=None if self.model is None else self.model.momentum_bias,
+            actuator_scale_error=None if error is None else error.scale,
+            actuator_misalignment=None if error is None else error.misalignment,
         )
         unknown = set(changes) - set(fields)
         if unknown:
@@ -599,7 +781,9 @@ class Case:
             ``name``, ``inertia``, ``momentum_bias``, ``duration``, ``sample_period``, ``q0``,
             ``w0_deg_s``, ``qT``, the given target datum (``qT_next`` or ``wT_deg_s``) and, for
             a case with an actuator limit only (so that the hash of every unbounded case is
-            what it was before limits existed), ``max_torque``.
+            what it was before limits existed), ``max_torque``; likewise ``model``
+            (``inertia``, ``momentum_bias``) for a case with a model and ``actuator_error``
+            (``scale_error``, ``misalignment_deg``) for one with an actuator error.
         """
         data = {
             "name": self.name,
@@ -617,6 +801,11 @@ class Case:
             data["wT_deg_s"] = np.degrees(self.wT).tolist()
         if self.actuator is not None:
             data["max_torque"] = self.actuator.value
+        if self.model is not None:
+            data["model"] = {"inertia": self.model.inertia.tolist(),
+                             "momentum_bias": self.model.momentum_bias.tolist()}
+        if self.actuator_error is not None:
+            data["actuator_error"] = self.actuator_error.as_dict()
         return data
 
     @cached_property
@@ -632,6 +821,10 @@ class Case:
 
     def __repr__(self) -> str:
         limit = "" if self.actuator is None else f", {self.actuator}"
+        if self.model is not None:
+            limit += ", with a model"
+        if self.actuator_error is not None:
+            limit += f", actuator {self.actuator_error}"
         return (
             f"Case({self.name!r}, T={self.duration:g} s, dt={self.sample_period:g} s, "
             f"slew={np.degrees(self.slew_angle):.3f} deg{limit}, sha256={self.sha256[:12]})"
@@ -672,6 +865,11 @@ class CaseBatch:
         Per-axis torque bounds (N m, body axes); ``inf`` for a case without a box limit.
     has_actuator_limit : bool
         Whether any case of the batch has a limit.
+    actuator_gain : ndarray, shape (n, 3, 3)
+        ``diag(1 + s) R_mis`` of each case's actuator error (identity without one): delivered
+        torque = gain @ command, before saturation.
+    has_actuator_error : bool
+        Whether any case of the batch has an actuator error.
     """
 
     def __init__(self, cases):
@@ -707,6 +905,27 @@ class CaseBatch:
         self.max_torque_norm.setflags(write=False)
         self.max_torque_box.setflags(write=False)
         self.has_actuator_limit = any(a is not None for a in limits)
+        errors = [c.actuator_error for c in cases]
+        self.has_actuator_error = any(e is not None for e in errors)
+        self.actuator_gain = np.array([np.eye(3) if e is None else e.matrix for e in errors])
+        self.actuator_gain.setflags(write=False)
+        self._model = None
+
+    def model_batch(self) -> "CaseBatch":
+        """The batch a law is constructed on: the cases' models (:meth:`Case.model_case`).
+
+        Returns
+        -------
+        CaseBatch
+            This batch itself when no case has a model or an actuator error (the same object:
+            nothing changes for such a batch), else a batch of the models, computed once.
+        """
+        if self._model is None:
+            if any(c.model_case() is not c for c in self.cases):
+                self._model = CaseBatch([c.model_case() for c in self.cases])
+            else:
+                self._model = self
+        return self._model
 
     def __len__(self) -> int:
         return self.n

@@ -16,12 +16,21 @@ is common to every law and every integrator:
 * the **divergence bookkeeping**: a case the law reports at an update (or whose state the
   integrator could not advance) is recorded as diverged at that time with the reason, its
   torque is zeroed and its state parked at (q0, 0) so that it cannot disturb its neighbours;
+* the **truth and the model**: the integrators integrate the cases' bodies (the truth), and a
+  law given as a spec is constructed on :meth:`~solvers.core.case.CaseBatch.model_batch`, the
+  cases' models (:meth:`~solvers.core.case.Case.model_case`: the ``[model]`` of a case file,
+  what the law believes). A batch without models is its own model batch, the same object, so
+  nothing changes for it; a law never sees the truth, only measurements of it;
 * the **actuator**: when a case has a torque limit (:class:`~solvers.core.actuator.
-  ActuatorLimit`), the law is driven through :class:`ActuatedLaw`, which hands every
-  integrator the torque the actuator delivers (:func:`~solvers.core.actuator.saturate_torque`,
-  the one saturation rule: box bounds clip each body axis, a norm bound scales the command
-  along its direction) instead of the law's command. The law itself never sees the limit (a
-  plug-in law saturates without any change); it sees the consequences in its measurements;
+  ActuatorLimit`) or an actuator error (:class:`~solvers.core.actuator.ActuatorError`), the
+  law is driven through :class:`ActuatedLaw`, which hands every integrator the torque the
+  actuator delivers instead of the law's command: first the error,
+  ``diag(1 + s) R_mis M_c`` (scale factor per axis, misalignment rotation), then saturation
+  (:func:`~solvers.core.actuator.saturate_torque`, the one saturation rule: box bounds clip
+  each body axis, a norm bound scales the torque along its direction). The law itself never
+  sees the limit or the error (a plug-in law saturates without any change); it sees the
+  consequences in its measurements. The error is recorded in each result
+  (``actuator_error``);
 * the **metrics**: J_M = int_0^T M^T M dt (Eq 52, no 1/2 factor) and Jr = int_0^T |w'| dt
   (Eq 64, w' the actual body acceleration), integrated by the integrator as extra states; the
   peak torque on the history grid; the terminal errors at T and, after a torque-free coast of
@@ -180,6 +189,9 @@ class SimulationResult:
         CPU time (s) of the law's one-off work per case: its construction (a planning law's
         optimum, say) and ``start``. Measured as ``cpu_per_update_s`` is, when the law is
         given as a spec or class (``None`` for a law constructed beforehand).
+    actuator_error : dict or None
+        The case's actuator error as applied (``scale_error``, ``misalignment_deg``:
+        :meth:`~solvers.core.actuator.ActuatorError.as_dict`); ``None`` for an exact actuator.
     """
 
     law: str
@@ -201,6 +213,7 @@ class SimulationResult:
     rhs_evaluations: int = 0
     cpu_per_update_s: float | None = None
     cpu_setup_s: float | None = None
+    actuator_error: dict | None = None
 
     def metrics(self) -> dict:
         """JSON-safe summary (the ``laws.<name>`` entry of summary.json).
@@ -210,7 +223,8 @@ class SimulationResult:
         dict
             Status, message, J_M, Jr, peak torque, saturated fraction (``None`` without a
             limit), terminal errors, ``q_T``, ``w_T_deg_s`` (deg/s), options and seconds;
-            ``diverged_at`` when the law diverged.
+            ``diverged_at`` when the law diverged; ``actuator_error`` when the actuator
+            erred.
         """
         out = {
             "status": self.status,
@@ -231,6 +245,8 @@ class SimulationResult:
         }
         if self.diverged_at is not None:
             out["diverged_at"] = self.diverged_at
+        if self.actuator_error is not None:
+            out["actuator_error"] = self.actuator_error
         return out
 
 
@@ -537,21 +553,27 @@ class GuardedLaw:
 
 
 class ActuatedLaw:
-    """A law seen through the actuator: its commands, saturated to the cases' torque limits.
+    """A law seen through the actuator: its commands, as the erring, saturating actuator
+    delivers them.
 
-    The loop drives a law through this wrapper when some case of the batch has a limit; every
-    attribute and method of the contract (:mod:`solvers.laws`) is the law's own except that
-    :meth:`command` and :meth:`feedforward` return the torque the actuator delivers
-    (:func:`~solvers.core.actuator.saturate_torque`). :meth:`actuate` and
-    :meth:`actuate_feedforward` also return the saturation margins, for the integrators that
-    locate the kinks and measure the time at the bound.
+    The loop drives a law through this wrapper when some case of the batch has a limit or an
+    actuator error; every attribute and method of the contract (:mod:`solvers.laws`) is the
+    law's own except that :meth:`command` and :meth:`feedforward` return the torque the
+    actuator delivers: the command ``M_c`` turned into ``G M_c`` by the case's actuator error
+    (``G = diag(1 + s) R_mis``, :attr:`~solvers.core.case.CaseBatch.actuator_gain`; the
+    identity, and no arithmetic at all, for a batch without errors), then saturated
+    (:func:`~solvers.core.actuator.saturate_torque`; the bound applies to ``G M_c``, the
+    torque the actuator is driven to give). :meth:`actuate` and :meth:`actuate_feedforward`
+    also return the saturation margins (of ``G M_c``), for the integrators that locate the
+    kinks and measure the time at the bound.
 
     Parameters
     ----------
     law : SlewLaw
-        The law, constructed on ``batch``.
+        The law, constructed on the model of ``batch``.
     batch : CaseBatch
-        Its cases: ``max_torque_norm`` (n,) and ``max_torque_box`` (n, 3), ``inf`` where none.
+        Its cases (the truth): ``max_torque_norm`` (n,) and ``max_torque_box`` (n, 3), ``inf``
+        where none; ``actuator_gain`` (n, 3, 3).
 
     Attributes
     ----------
@@ -569,6 +591,8 @@ class ActuatedLaw:
         self._box = np.asarray(batch.max_torque_box, dtype=float)
         self.bounds = np.concatenate([self._box, self._norm[:, None]], axis=1)
         self.constrained = np.isfinite(self.bounds)
+        self._gain = (np.asarray(batch.actuator_gain, dtype=float)
+                      if batch.has_actuator_error else None)
 
     def __getattr__(self, name):
         # everything but the torque is the law's (name, update, state_feedback, time_scale...)
@@ -577,6 +601,9 @@ class ActuatedLaw:
     def _saturate(self, torque):
         torque = np.asarray(torque, dtype=float)
         extra = torque.ndim - 2  # a time axis from feedforward: (n, m, 3)
+        if self._gain is not None:  # the actuator's error first, then its limit
+            torque = (np.einsum("nij,nj->ni", self._gain, torque) if extra == 0 else
+                      np.einsum("nij,nmj->nmi", self._gain, torque))
         norm = self._norm.reshape(self._norm.shape + (1,) * extra)
         box = self._box.reshape(self._box.shape[:1] + (1,) * extra + (3,))
         delivered, _ = saturate_torque(torque, norm, box)
@@ -790,9 +817,11 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
     Parameters
     ----------
     cases : CaseBatch
-        The cases (one duration and sample period).
+        The cases (one duration and sample period): the truth, which the integrator
+        integrates.
     law : SlewLaw or LawSpec
-        A law constructed on ``cases``, or its spec (constructed here, so that a constructor
+        A law constructed on ``cases.model_batch()`` (the models; ``cases`` itself when no
+        case has one), or its spec (constructed here on the models, so that a constructor
         that raises is a result too).
     integrator : object
         ``coast``, ``segment`` and ``options`` as described in the module docstring.
@@ -821,7 +850,7 @@ def run_loop(cases, law, integrator, options=None, seeds=None, histories=True):
         setup = None
         if isinstance(law, LawSpec):
             clock = time.process_time()
-            law = law.build(b)
+            law = law.build(b.model_batch())  # the law believes the model, never the truth
             setup = time.process_time() - clock
         return _run(b, law, integrator, options, seeds, histories, started, given, setup)
     except Exception as exc:  # noqa: BLE001 - a law's failure is a result of that law
@@ -842,7 +871,8 @@ def _run(b, law, integrator, options, seeds, histories, started, given, setup):
     # simulator, and in the batched one on a batch of one
     guarded = law = GuardedLaw(law, n, T, timed=getattr(integrator, "times_law", False) or n == 1)
     limited = b.has_actuator_limit
-    if limited:  # the integrators get the delivered torque; without a limit nothing changes
+    if limited or b.has_actuator_error:
+        # the integrators get the delivered torque; an exact, unbounded actuator changes nothing
         law = ActuatedLaw(law, b)
     saturated_time = np.zeros(n)
     noise = _Noise(options.noise_arcsec * ARCSEC, options.seed, seeds, n)
@@ -954,6 +984,8 @@ def _run(b, law, integrator, options, seeds, histories, started, given, setup):
         r.seconds = seconds
         r.rhs_evaluations = evaluations
         r.cpu_per_update_s, r.cpu_setup_s = cpu_update, cpu_setup
+        if b.cases[i].actuator_error is not None:
+            r.actuator_error = b.cases[i].actuator_error.as_dict()
         if inapplicable[i]:
             r.status, r.message = "not_applicable", inapplicable[i]
             continue

@@ -251,7 +251,9 @@ def simulate(case, law="lagrange", options: SimulationOptions | None = None, **l
     case : Case
     law : str, type, LawSpec or SlewLaw
         A law name or spec, a law class or a :class:`~solvers.laws.registry.LawSpec`
-        (:func:`solvers.laws.resolve_law`), or a law already constructed on ``case``.
+        (:func:`solvers.laws.resolve_law`), or a law already constructed on
+        ``case.model_case()`` (``case`` itself when it has no model: what the law believes;
+        the simulation integrates ``case``, the truth).
     options : SimulationOptions, optional
     **law_options
         The law's options (not with a constructed law).
@@ -271,11 +273,14 @@ def simulate(case, law="lagrange", options: SimulationOptions | None = None, **l
     if isinstance(law, SlewLaw):
         if law_options:
             raise TypeError("law options go to the constructor: not with a constructed law")
-        if law.cases.n != 1 or (law.cases.cases[0] is not case
-                                and law.cases.cases[0].sha256 != case.sha256):
+        model = case.model_case()
+        if law.cases.n != 1 or (law.cases.cases[0] is not model
+                                and law.cases.cases[0].sha256 != model.sha256):
             raise ValueError(f"law {law.name!r} was constructed on other case(s) than "
-                             f"{case.name!r}")
-        batch = law.cases
+                             f"{case.name!r}" + ("" if model is case else
+                                                 " (a law is constructed on the case's "
+                                                 "model: case.model_case())"))
+        batch = law.cases if model is case else CaseBatch(case)
     else:
         law, batch = resolve_law(law, law_options), CaseBatch(case)
     (result,) = run_loop(batch, law, AdaptiveIntegrator(options.rtol, options.atol), options)
