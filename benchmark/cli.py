@@ -79,7 +79,7 @@ def build_parser():
 
 
 _SUBCOMMAND_MODULES = ("benchmark.reproduce", "benchmark.sensitivity", "benchmark.sweep",
-                       "benchmark.leaderboard", "benchmark.perf")
+                       "benchmark.leaderboard", "benchmark.perf", "benchmark.robustness")
 
 
 def main(argv=None) -> int:

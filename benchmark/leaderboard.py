@@ -71,6 +71,11 @@ def add_parser(subparsers, add_common=None):
     p.add_argument("--resolve-optimum", action="store_true",
                    help="solve J* again and each law's matched optimum (gives gap_matched; "
                         "several certified solves per case)")
+    p.add_argument("--uncertainty", default=None, choices=("standard",),
+                   help="the robust view: every law over the library under the standard "
+                        "uncertainty (seeded draws of model, actuator and noise errors; "
+                        "benchmark.robust_leaderboard, docs/robustness.md), ranked by "
+                        "completion, then p90 gap")
     add_execution_arguments(p)  # --workers, --dask, --retry-failed, --no-progress, caches
     p.set_defaults(func=_cmd_leaderboard)
     return p
@@ -98,6 +103,10 @@ def _cmd_leaderboard(args):
     names = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
     entries = load_library(directory, names)
     executor, cache_dir = executor_from_args(args)
+    if args.uncertainty is not None:  # the robust view lives in benchmark.robust_leaderboard
+        from .robust_leaderboard import robust_leaderboard_command
+
+        return robust_leaderboard_command(args, entries, laws, executor, directory)
     try:
         board = run_leaderboard(entries, laws, args.out, executor=executor,
                                 progress=False if args.no_progress else None,
