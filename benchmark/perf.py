@@ -40,6 +40,16 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
     GuardedLaw`) against the same loop without them, on 64 seeded random cases per law,
     best of three alternating runs, J_M bit-identical; and the cost of each check per call.
     Target: at most 5 % slower.
+``robustness``
+    The robustness study (:mod:`benchmark.robustness`) of ``robustness_case`` (paper-1) with
+    lagrange, osculating and osculating-fd, ``robustness_draws`` seeded draws at 5 % inertia
+    error and 10 arcsec noise, with the certified optimum and the matched gap per draw: the
+    batched study on ``robustness_workers`` local processes (draws in batches of
+    :data:`benchmark.robustness.DRAWS_PER_PART`, wall time from start to written tables, the
+    optimum read from the cache, solved first if missing) against the same work one draw at
+    a time in one process (each draw alone through the batched simulator and its matched
+    re-solve) on the first ``robustness_ref_draws`` draws, scaled to all. Target: the batched
+    study in under 120 s, J_M of the common draws equal to 1e-8.
 ``memory``
     Peak RSS of a 1,000-case batched run of both laws in a fresh subprocess (``VmHWM`` from
     ``/proc/self/status``; ``resource.getrusage`` is the fallback, but its ``ru_maxrss``
@@ -71,13 +81,17 @@ FULL = dict(sim_cases=256, ref_cases=16, duration=180.0, mesh_sizes=(10, 20, 40,
             sweep_sizes=(64, 128, 256, 512), worker_cases=(256, 1024), memory_cases=1000,
             optimum_case="paper-3", optimum_options={}, family_cases=100, family_seed=11,
             noise_draws=64, noise_ref_draws=2, contract_cases=64, contract_repeats=3,
-            contract_calls=2000)
+            contract_calls=2000, robustness_case="paper-1",
+            robustness_draws=256, robustness_ref_draws=4, robustness_workers=2,
+            robustness_optimum=True)
 QUICK = dict(sim_cases=16, ref_cases=2, duration=20.0, mesh_sizes=(5, 10), sweep_sizes=(8, 16),
              worker_cases=(16,), memory_cases=50, optimum_case="paper-3",
              optimum_options=dict(mesh_intervals=10, windings=(0,), max_refinements=1,
                                   hs_intervals=40, mesh_tol=1e-3, second_tol=1e-3),
              family_cases=4, family_seed=11, noise_draws=4, noise_ref_draws=1,
-             contract_cases=4, contract_repeats=1, contract_calls=50)
+             contract_cases=4, contract_repeats=1, contract_calls=50, robustness_case="paper-1",
+             robustness_draws=4, robustness_ref_draws=1, robustness_workers=1,
+             robustness_optimum=False)
 
 
 def _machine() -> dict:
@@ -354,6 +368,62 @@ def bench_noise_study(cfg, emit):
               target="ratio >= 100, max rel diff J_M < 1e-8",
               passed=ratio >= 100 and diff < 1e-8, draws=n, reference_draws=n_ref, note=note),
          _line("noise_study", ratio, ref_per_draw, batch_per_draw, diff, note))
+
+
+def bench_robustness(cfg, emit):
+    """Batched robustness study against one draw at a time on the same seeded draws."""
+    import tempfile
+
+    from solvers.laws import resolve_laws
+    from solvers.optimal_control.optimum import OptimumOptions
+    from solvers.simulators.loop import SimulationOptions
+
+    from .casefile import load_case, resolve_case
+    from .cli_options import default_cache_dir
+    from .robustness import DEFAULT_LAWS, evaluate_part, plan_parts, run_robustness
+    from .sweep.executors import LocalExecutor
+    from .uncertainty import Uncertainty
+
+    case = load_case(resolve_case(cfg["robustness_case"]))
+    laws = resolve_laws(DEFAULT_LAWS.split(","))
+    level = Uncertainty(inertia_error=0.05, noise_arcsec=10.0)
+    n, n_ref, workers = (cfg["robustness_draws"], cfg["robustness_ref_draws"],
+                         cfg["robustness_workers"])
+    options = OptimumOptions(**cfg["optimum_options"]) if cfg["robustness_optimum"] else None
+    cache = default_cache_dir()
+    optimum = None
+    if options is not None:  # solved (or read) before the clocks start: both sides share it
+        from .optimum_cache import cached_optimum
+
+        optimum = cached_optimum(case, options, cache)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        study = run_robustness([case], laws, tmp, levels=[level], draws=n, seed=0,
+                               optimum_options=options, cache_dir=cache,
+                               executor=LocalExecutor(workers), progress=False)
+        candidate = time.perf_counter() - t0
+    parts, _ = plan_parts([case], laws, [level], n_ref, 0, SimulationOptions(), [optimum],
+                          per_part=1)
+    t0 = time.perf_counter()
+    single = [evaluate_part([(0, p.payload)])[0] for p in parts]
+    baseline = (time.perf_counter() - t0) / n_ref * n  # every law of one draw, scaled to n
+    diff = 0.0
+    for part, outcome in zip(parts, single):
+        (record,) = outcome["records"]
+        draw = part.label["units"][0][1]
+        batched = study["draws_data"][f"{case.name}/0/{part.label['law']}"]["J_M"][draw]
+        diff = max(diff, abs(batched - record["J_M"]) / abs(record["J_M"]))
+    ratio = baseline / candidate
+    matched = "with" if optimum is not None else "without"
+    note = (f"{case.name}, {len(laws)} laws x {n} draws ({level.label}), {matched} the "
+            f"matched gap; batched on {workers} local worker(s), one draw at a time in one "
+            f"process on {n_ref} draws and scaled")
+    emit(dict(name="robustness", ratio=ratio, baseline_seconds=baseline,
+              candidate_seconds=candidate, max_rel_diff=diff, draws=n, reference_draws=n_ref,
+              workers=workers, laws=[law.name for law in laws],
+              target="batched study < 120 s, max rel diff J_M < 1e-8",
+              passed=candidate < 120.0 and diff < 1e-8, note=note),
+         _line("robustness", ratio, baseline, candidate, diff, note))
 
 
 def bench_optimum(cfg, emit):
@@ -717,6 +787,8 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
         bench_noise_study(cfg, emit)
     if want("contract"):
         bench_contract_checks(cfg, emit)
+    if want("robustness"):
+        bench_robustness(cfg, emit)
     report["total_seconds"] = time.perf_counter() - started
     report["machine"]["load_average_end"] = (list(os.getloadavg())
                                              if hasattr(os, "getloadavg") else None)
@@ -726,7 +798,7 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
 
 
 _TARGETS = ("simulator", "optimum", "mesh", "cases", "memory", "sweep_optimum", "noise_study",
-            "contract")
+            "contract", "robustness")
 
 
 def _configure(parser):
