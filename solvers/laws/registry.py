@@ -62,7 +62,8 @@ BUILTIN_LAWS = {
     "osculating-fd": "solvers.laws.osculating_fd:OsculatingFDLaw",
     "quaternion-feedback": "solvers.laws.quaternion_feedback:QuaternionFeedbackLaw",
     "eigen-axis-ramp": "solvers.laws.eigen_axis_ramp:EigenAxisRampLaw",
-    # the planning contenders: tvlqr, nmpc
+    "tvlqr": "solvers.laws.tvlqr:TVLQRLaw",
+    "nmpc": "solvers.laws.nmpc:NMPCLaw",
 }
 #: The built-in laws' names.
 LAW_NAMES = tuple(BUILTIN_LAWS)

@@ -1,0 +1,691 @@
+"""Planning building blocks of the planning laws: a plan's collocation polynomials, and the
+minimum-torque NLP from a measured state over the remaining time, built once, re-solved warm.
+
+Two public pieces, used by :mod:`solvers.laws.tvlqr` and :mod:`solvers.laws.nmpc` (which import
+this module lazily, inside their constructors: it imports CasADi):
+
+:class:`CollocationPlan`
+    The continuous solution of an LGR collocation NLP (:mod:`.transcription_lgr`) in physical
+    units: per mesh interval, the state polynomial of degree ``d`` (quaternion and body rate)
+    and the torque polynomial of degree ``d - 1``, on a time window ``[t0, t0 + span]``. It is
+    made either from a decision vector (:meth:`CollocationPlan.from_solution`) or from a
+    solved :class:`~.optimum.OptimumResult` (:meth:`CollocationPlan.from_optimum`), whose
+    ``trajectory`` samples the polynomials of the final mesh at ``10 d`` uniform points per
+    interval (:data:`.transcription_lgr.DENSE_SAMPLES_PER_NODE`): a polynomial of degree at
+    most ``d`` is recovered from those samples by least squares, exactly up to round-off for
+    the rate and the torque; the quaternion samples are normalised, so its polynomial is
+    recovered to the (tiny) variation of the collocation quaternion's norm within an
+    interval. This uses only the public ``trajectory`` and ``options["degree"]`` of the
+    result. The torque is right-continuous at mesh points (the interval to the right), as in
+    :meth:`.transcription_lgr.LGRTranscription.evaluate`.
+
+:class:`RecedingNLP`
+    The fixed-time minimum-torque problem of :mod:`.problem` (Eq 52, 53; the same model,
+    boundary conditions, objective and control bounds as the certified optimum) from a state
+    ``(q, w)`` at time ``t`` to the target ``(+-qT, wT)`` at T, over the horizon ``T - t``. It
+    is *one* parametric NLP per mesh: the LGR transcription (:func:`.transcription_lgr.get_lgr`)
+    already takes the initial state and the duration as NLP parameters (the scaled parameters
+    of :func:`.problem.scaled_parameters` with ``T_ref = T - t``: time ``tau = (t' - t) /
+    (T - t)``, ``W = (T - t) w``, ``U = M (T - t)^2 / I_c``), so the receding horizon needs no
+    second model of the dynamics and no rebuilding: only ``p`` (and, with an actuator limit,
+    the scaled bound rows) change from one update to the next. Two IPOPT solvers of the same
+    NLP are built once per process: a *cold* one (the optimum's IPOPT settings,
+    :meth:`.optimum.OptimumOptions.ipopt_options`) and a *warm* one (``warm_start_init_point``
+    with the previous primal-dual point, small ``mu_init`` and pushes, :data:`WARM_START`).
+    Starts: :meth:`RecedingNLP.cold_starts` (the generic guesses of the optimum's search,
+    :func:`.optimum.initial_guesses`, for the slew from the current state),
+    :meth:`RecedingNLP.shifted_guess` (a previous plan's polynomials on the new mesh) and
+    :meth:`RecedingNLP.shifted_multipliers` (its multipliers carried by physical time and
+    re-scaled to the new horizon).
+
+Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rates and torques
+in body axes; SI units (s, rad, rad/s, N m, kg m^2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from .optimum import ACCEPTED_EXITS, OptimumOptions, constraint_violation
+from .problem import ControlBound, Scale, scaled_parameters
+from .transcription_lgr import DENSE_SAMPLES_PER_NODE, get_lgr
+
+__all__ = ["CollocationPlan", "RecedingNLP", "RecedingSolution", "WARM_START",
+           "FEASIBILITY_TOL"]
+
+#: IPOPT options added to the receding NLP's solver for warm re-solves: start from the given
+#: primal-dual point (``x0``, ``lam_g0``), hardly pushed off the bounds. The barrier starts
+#: small (set by :class:`RecedingNLP`): without a control bound at a tenth of ``tol`` (the NLP's
+#: one inequality, the sign row, is inactive; on paper case 3 a re-solve then takes 2 IPOPT
+#: iterations, against 2 or 3 at the optimum's 1e-9); with one at 1e-8, whose active rows start
+#: on their bounds (on a box-limited slew a median of 14 iterations per re-solve, against 24 at
+#: 1e-6 and 31 at 1e-4).
+WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
+              "warm_start_bound_frac": 1e-9, "warm_start_slack_bound_push": 1e-9,
+              "warm_start_slack_bound_frac": 1e-9, "warm_start_mult_bound_push": 1e-9}
+
+#: A receding solve is accepted when IPOPT exits with one of
+#: :data:`.optimum.ACCEPTED_EXITS` and the largest constraint violation (scaled NLP,
+#: :func:`.optimum.constraint_violation`) is below this.
+FEASIBILITY_TOL = 1e-8
+
+
+def _horner(coeffs, k, s):
+    """``sum_j coeffs[k, j] s^j`` per sample: coeffs (N, p, dim), k and s (m,) -> (m, dim)."""
+    if k.size == 1:  # one time (an adaptive integrator's right-hand side): no gathers
+        c = coeffs[int(k[0])]
+        x = float(s[0])
+        out = c[-1]
+        for j in range(c.shape[0] - 2, -1, -1):
+            out = out * x + c[j]
+        return out[None, :]
+    c = coeffs[k]  # (m, p, dim)
+    out = c[:, -1]
+    for j in range(c.shape[1] - 2, -1, -1):
+        out = out * s[:, None] + c[:, j]
+    return out
+
+
+def _derivative(coeffs):
+    """Monomial coefficients (ascending) of the derivative in the same local variable."""
+    p = coeffs.shape[1]
+    if p == 1:
+        return np.zeros_like(coeffs)
+    return coeffs[:, 1:] * np.arange(1, p)[None, :, None]
+
+
+class CollocationPlan:
+    """The collocation polynomials of a solution on ``[t0, t0 + span]`` (physical units).
+
+    Parameters
+    ----------
+    t0 : float
+        Start of the plan (s).
+    span : float
+        Its length (s); ``N`` uniform mesh intervals of ``span / N``.
+    state_coeffs : ndarray, shape (N, d + 1, 7)
+        Per interval, monomial coefficients (ascending) in the local time ``s`` in [0, 1] of
+        the quaternion ``[x, y, z, w]`` (inertial to body, not normalised) and of the body
+        rate (rad/s, body axes).
+    control_coeffs : ndarray, shape (N, d, 3)
+        Per interval, monomial coefficients of the torque (N m, body axes).
+
+    Attributes
+    ----------
+    t0, span : float
+        The window (s).
+    N, degree : int
+        Mesh intervals and collocation points per interval.
+    """
+
+    def __init__(self, t0, span, state_coeffs, control_coeffs):
+        self.t0, self.span = float(t0), float(span)
+        self.state_coeffs = np.asarray(state_coeffs, dtype=float)
+        self.control_coeffs = np.asarray(control_coeffs, dtype=float)
+        self.N = self.state_coeffs.shape[0]
+        self.degree = self.control_coeffs.shape[1]
+        self._h = self.span / self.N
+        self._state_d = _derivative(self.state_coeffs)
+        # q, w, w' (per unit local time) and M stacked: one Horner pass for all of them
+        p = self.state_coeffs.shape[1]
+        pad = np.zeros((self.N, 1, 3))
+        self._all = np.concatenate(
+            [self.state_coeffs, np.concatenate([self._state_d[:, :, 4:7], pad], axis=1),
+             np.concatenate([self.control_coeffs, np.zeros((self.N, p - self.degree, 3))],
+                            axis=1)], axis=2)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_solution(cls, tr, x, t0, span, inertia_scale) -> "CollocationPlan":
+        """The plan of a decision vector of an LGR NLP whose scaled time spans ``span``.
+
+        Parameters
+        ----------
+        tr : LGRTranscription
+            The mesh of ``x``.
+        x : array_like
+            Decision vector (scaled variables, :mod:`.transcription_lgr`).
+        t0 : float
+            Physical time (s) of ``tau = 0``.
+        span : float
+            ``T_ref`` of the NLP (s): ``t = t0 + tau span``.
+        inertia_scale : float
+            ``I_c = trace(I) / 3`` (kg m^2).
+
+        Returns
+        -------
+        CollocationPlan
+        """
+        S, U = tr.unpack(x)
+        d, N = tr.degree, tr.N
+        pts = np.concatenate([[0.0], tr.tau_colloc])
+        starts = (np.arange(N) * d)[:, None]
+        vals_S = S[:, starts + np.arange(d + 1)].transpose(1, 2, 0)  # (N, d + 1, 7)
+        vals_U = U[:, starts + np.arange(d)].transpose(1, 2, 0)  # (N, d, 3)
+        cs = np.linalg.solve(np.vander(pts, increasing=True)[None], vals_S)
+        cu = np.linalg.solve(np.vander(tr.tau_colloc, increasing=True)[None], vals_U)
+        cs[:, :, 4:7] /= span
+        cu *= inertia_scale / span**2
+        return cls(t0, span, cs, cu)
+
+    @classmethod
+    def from_optimum(cls, result) -> "CollocationPlan":
+        """The collocation polynomials of a solved optimum, from its dense trajectory.
+
+        Parameters
+        ----------
+        result : OptimumResult
+            A result with a trajectory (``status`` certified or unconverged): ``t`` is
+            ``10 N d + 1`` uniform times on [0, T] of the final mesh (``d`` =
+            ``result.options["degree"]``).
+
+        Returns
+        -------
+        CollocationPlan
+            On ``[0, T]``.
+
+        Raises
+        ------
+        ValueError
+            If the trajectory is missing or its length is not ``10 N d + 1``.
+        """
+        traj = result.trajectory or {}
+        if "t" not in traj:
+            raise ValueError(f"the optimum ({result.status}) has no trajectory")
+        d = int(result.options["degree"])
+        t = np.asarray(traj["t"], dtype=float)
+        m = DENSE_SAMPLES_PER_NODE * d
+        N, rest = divmod(t.size - 1, m)
+        if rest or N < 1:
+            raise ValueError(f"an optimum's trajectory has 10 N d + 1 samples, got {t.size} "
+                             f"for d = {d}")
+        state = np.concatenate([np.asarray(traj["q"], float), np.asarray(traj["w"], float)],
+                               axis=1)
+        M = np.asarray(traj["M"], dtype=float)
+        # each sample belongs to the interval that evaluated it (LGRTranscription.evaluate on
+        # uniform scaled times): the torque is right-continuous, but round-off in tau / h can
+        # give a mesh point's sample to the interval on its left, so membership and local
+        # time are recomputed exactly as there
+        tau = np.linspace(0.0, 1.0, t.size)
+        u = tau * N
+        k_of = np.minimum((tau / (1.0 / N)).astype(int), N - 1)
+        s_of = tau / (1.0 / N) - k_of
+        cs = np.empty((N, d + 1, 7))
+        cu = np.empty((N, d, 3))
+        for k in range(N):
+            mine = k_of == k
+            s = s_of[mine]
+            cu[k] = np.linalg.lstsq(np.vander(s, d, increasing=True), M[mine], rcond=None)[0]
+            # the state is continuous: both ends of the interval belong to its polynomial
+            both = (u >= k - 1e-9) & (u <= k + 1 + 1e-9)
+            cs[k] = np.linalg.lstsq(np.vander(u[both] - k, d + 1, increasing=True),
+                                    state[both], rcond=None)[0]
+        return cls(0.0, float(t[-1]), cs, cu)
+
+    # ------------------------------------------------------------------ evaluation
+    def _locate(self, t):
+        if np.ndim(t) == 0:
+            u = (min(max(float(t), self.t0), self.t0 + self.span) - self.t0) / self._h
+            k = min(int(u), self.N - 1)
+            return np.array([k]), np.array([u - k])
+        u = (np.clip(np.asarray(t, dtype=float).ravel(), self.t0, self.t0 + self.span)
+             - self.t0) / self._h
+        k = np.minimum(u.astype(int), self.N - 1)
+        return k, u - k
+
+    def mesh_times(self) -> np.ndarray:
+        """The mesh points of the plan.
+
+        Returns
+        -------
+        ndarray, shape (N + 1,)
+            ``t0 + k span / N``, ``k = 0 .. N`` (s).
+        """
+        return self.t0 + self._h * np.arange(self.N + 1)
+
+    @property
+    def interval(self) -> float:
+        """Length of a mesh interval (s)."""
+        return self._h
+
+    def evaluate(self, t):
+        """Everything of the plan at ``t`` in one pass over the polynomials.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (m,)
+            Times (s), clipped to the window.
+
+        Returns
+        -------
+        q : ndarray, shape (m, 4)
+            Attitude ``[x, y, z, w]`` (inertial to body), normalised.
+        w : ndarray, shape (m, 3)
+            Body rate (rad/s, body axes).
+        w_dot : ndarray, shape (m, 3)
+            Time derivative of the rate polynomial (rad/s^2, body axes).
+        M : ndarray, shape (m, 3)
+            Torque (N m, body axes), right-continuous at mesh points.
+        """
+        k, s = self._locate(t)
+        out = _horner(self._all, k, s)
+        q = out[:, 0:4]
+        return (q / np.linalg.norm(q, axis=1, keepdims=True), out[:, 4:7],
+                out[:, 7:10] / self._h, out[:, 10:13])
+
+    def state(self, t) -> np.ndarray:
+        """The state polynomials at ``t``: quaternion (not normalised) and body rate.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (m,)
+            Times (s), clipped to the window.
+
+        Returns
+        -------
+        ndarray, shape (m, 7)
+            ``[q (4), w (3) rad/s]``.
+        """
+        k, s = self._locate(t)
+        return _horner(self.state_coeffs, k, s)
+
+    def attitude(self, t) -> np.ndarray:
+        """Normalised attitude of the plan.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (m,)
+            Times (s), clipped to the window.
+
+        Returns
+        -------
+        ndarray, shape (m, 4)
+            ``[x, y, z, w]``, inertial to body.
+        """
+        q = self.state(t)[:, :4]
+        return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+    def rate(self, t) -> np.ndarray:
+        """Body rate of the plan.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (m,)
+            Times (s), clipped to the window.
+
+        Returns
+        -------
+        ndarray, shape (m, 3)
+            rad/s, body axes.
+        """
+        return self.state(t)[:, 4:7]
+
+    def rate_derivative(self, t) -> np.ndarray:
+        """Time derivative of the plan's rate polynomial.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (m,)
+            Times (s), clipped to the window.
+
+        Returns
+        -------
+        ndarray, shape (m, 3)
+            rad/s^2, body axes.
+        """
+        k, s = self._locate(t)
+        return _horner(self._state_d[:, :, 4:7], k, s) / self._h
+
+    def torque(self, t) -> np.ndarray:
+        """Torque polynomial of the plan (right-continuous at mesh points).
+
+        Parameters
+        ----------
+        t : float or array_like, shape (m,)
+            Times (s), clipped to the window.
+
+        Returns
+        -------
+        ndarray, shape (m, 3)
+            N m, body axes.
+        """
+        k, s = self._locate(t)
+        return _horner(self.control_coeffs, k, s)
+
+
+@dataclasses.dataclass
+class RecedingSolution:
+    """One solve of a :class:`RecedingNLP`.
+
+    Attributes
+    ----------
+    x : ndarray or None
+        Decision vector (scaled variables).
+    lam_g : ndarray or None
+        Constraint multipliers (for the next warm start).
+    f : float
+        Scaled cost ``integral_0^1 U.U dtau``; ``J = I_c^2 / (T - t)^3 f`` (N^2 m^2 s).
+    status : str
+        IPOPT's return status (or ``"exception: ..."``).
+    iterations : int
+        IPOPT iterations.
+    seconds : float
+        Wall time of the solver call (s).
+    cpu_seconds : float
+        CPU time of the solver call (s, ``time.process_time``).
+    constraint_violation : float
+        Largest relative constraint violation (:func:`.optimum.constraint_violation`).
+    accepted : bool
+        Exit in :data:`.optimum.ACCEPTED_EXITS`, finite point, violation below
+        :data:`FEASIBILITY_TOL`.
+    """
+
+    x: np.ndarray | None
+    lam_g: np.ndarray | None
+    f: float
+    status: str
+    iterations: int
+    seconds: float
+    cpu_seconds: float
+    constraint_violation: float
+    accepted: bool
+
+
+class RecedingNLP:
+    """The minimum-torque NLP from a measured state over the remaining time (module docstring).
+
+    Parameters
+    ----------
+    intervals, degree : int, optional
+        LGR mesh over the horizon (uniform, ``intervals`` intervals of ``degree`` points).
+    bound_kind : {None, "box", "norm"}, optional
+        The control-bound variant (a case's ``actuator.kind``).
+    tol : float, optional
+        IPOPT ``tol`` (scaled NLP).
+    max_iter : int, optional
+        IPOPT iteration limit per solve.
+    max_seconds : float, optional
+        IPOPT ``max_wall_time`` per solve (s).
+
+    Attributes
+    ----------
+    cold, warm : LGRTranscription
+        The same NLP with the cold and the warm-start IPOPT settings (built once per process
+        and mesh, :func:`.transcription_lgr.get_lgr`).
+    """
+
+    def __init__(self, intervals=10, degree=5, bound_kind=None, tol=1e-10, max_iter=100,
+                 max_seconds=30.0):
+        base = OptimumOptions(mesh_intervals=int(intervals), degree=int(degree),
+                              ipopt_tol=float(tol), max_iter=int(max_iter),
+                              max_solve_seconds=float(max_seconds)).ipopt_options()
+        warm = dict(base, **WARM_START)
+        warm.pop("mu_init_unbounded", None)
+        if bound_kind is None:
+            # the one inequality (the sign row) is inactive: a barrier below tol costs nothing
+            warm["mu_init"] = min(1e-9, 0.1 * float(tol))
+            warm["mu_min"] = min(1e-11, warm["mu_init"])
+        else:
+            warm["mu_init"] = 1e-8
+        self.bound_kind = bound_kind
+        self.cold = get_lgr(int(intervals), int(degree), base, bound_kind=bound_kind)
+        self.warm = get_lgr(int(intervals), int(degree), warm, bound_kind=bound_kind)
+
+    @property
+    def layout(self):
+        """The transcription (mesh helpers: ``pack``, ``unpack``, ``node_times``...)."""
+        return self.warm
+
+    @staticmethod
+    def parameters(case, t, q, w, qT_signed):
+        """NLP parameters and scale of the problem from ``(q, w)`` at ``t`` to T.
+
+        Parameters
+        ----------
+        case : Case
+            Body (inertia, bias), target rate ``wT`` and duration T.
+        t : float
+            Start of the horizon (s), ``t < T``.
+        q : array_like, shape (4,)
+            Initial attitude ``[x, y, z, w]`` (inertial to body), as measured.
+        w : array_like, shape (3,)
+            Initial body rate (rad/s, body axes).
+        qT_signed : array_like, shape (4,)
+            The target quaternion with the sign the plan reaches.
+
+        Returns
+        -------
+        p : ndarray
+            :func:`.problem.scaled_parameters` with ``T_ref = T - t``.
+        scale : Scale
+            ``I_c`` and ``T_ref``.
+        """
+        horizon = case.duration - float(t)
+        p, ic = scaled_parameters(case.inertia, case.momentum_bias, horizon, q, w, qT_signed,
+                                  case.wT)
+        return p, Scale(ic, horizon)
+
+    def bound(self, case, scale):
+        """The case's actuator limit in the scaled control of a horizon.
+
+        Parameters
+        ----------
+        case : Case
+            The slew (its ``actuator``, or none).
+        scale : Scale
+            The horizon's scale (:meth:`parameters`).
+
+        Returns
+        -------
+        ControlBound or None
+            :meth:`.problem.ControlBound.from_actuator` (None without a limit).
+        """
+        return ControlBound.from_actuator(getattr(case, "actuator", None), scale)
+
+    def shifted_guess(self, plan, t, q, w, scale):
+        """A start for the horizon ``[t, T]``: ``plan`` evaluated on the new mesh, scaled.
+
+        Parameters
+        ----------
+        plan : CollocationPlan
+            The previous plan (it must cover ``[t, T]``).
+        t : float
+            Start of the new horizon (s).
+        q, w : array_like
+            The measured state at ``t`` (the initial node, which the NLP fixes).
+        scale : Scale
+            The new horizon's scale (``scale.time = T - t``).
+
+        Returns
+        -------
+        ndarray
+            Decision vector on the receding mesh.
+        """
+        tr = self.warm
+        span = scale.time
+        S = plan.state(t + tr.node_times() * span).T.copy()  # (7, N d + 1)
+        S[4:7] *= span
+        S[0:4, 0], S[4:7, 0] = q, np.asarray(w, dtype=float) * span
+        U = plan.torque(t + tr.control_times() * span).T * (span**2 / scale.inertia)
+        return tr.pack(S, U)
+
+    def interpolated_guess(self, trajectory, q, w, scale):
+        """A start for the horizon ``[t, T]`` from sampled trajectory data (cold starts).
+
+        Parameters
+        ----------
+        trajectory : dict
+            ``t`` (m,) times from the horizon's start (s, 0 to ``scale.time``), ``q`` (m, 4),
+            ``w`` (m, 3) rad/s, ``M`` (m, 3) N m, as the guesses of
+            :func:`.optimum.initial_guesses`; interpolated linearly onto the mesh.
+        q, w : array_like
+            The state at the horizon's start (the initial node, which the NLP fixes).
+        scale : Scale
+            The horizon's scale.
+
+        Returns
+        -------
+        ndarray
+            Decision vector on the receding mesh.
+        """
+        tr = self.warm
+        span = scale.time
+        ts = np.asarray(trajectory["t"], dtype=float)
+        qs = np.array(trajectory["q"], dtype=float)
+        for j in range(1, len(qs)):  # one continuous quaternion sign
+            if np.dot(qs[j], qs[j - 1]) < 0:
+                qs[j] = -qs[j]
+        tn, tu = tr.node_times() * span, tr.control_times() * span
+        S = np.vstack([np.array([np.interp(tn, ts, qs[:, i]) for i in range(4)]),
+                       np.array([np.interp(tn, ts, np.asarray(trajectory["w"])[:, i])
+                                 for i in range(3)]) * span])
+        S[0:4] /= np.linalg.norm(S[0:4], axis=0)
+        U = np.array([np.interp(tu, ts, np.asarray(trajectory["M"])[:, i]) for i in range(3)])
+        S[0:4, 0], S[4:7, 0] = q, np.asarray(w, dtype=float) * span
+        return tr.pack(S, U * (span**2 / scale.inertia))
+
+    def shifted_multipliers(self, lam_g, t_old, span_old, t_new, span_new):
+        """The previous solve's constraint multipliers carried to the new horizon.
+
+        The multipliers of the scaled NLP are the scaled costates times quadrature weights:
+        along one optimal trajectory the defect multiplier of collocation point ``r`` is about
+        ``B_r / N`` times the costate at that point's time, the bound multipliers a density
+        per bound point. Each row is therefore mapped by *physical* time: the defect rows'
+        multipliers divided by their Radau weight, interpolated linearly at the new
+        collocation times and multiplied by the new weight; the bound rows' interpolated at
+        the new bound points; the initial and terminal rows kept. Then the change of scale:
+        with ``T_ref`` the horizon the scaled cost is ``T_ref^3 / I_c^2 J`` and ``W = T_ref
+        w``, ``U = T_ref^2 M / I_c``, so the attitude rows (initial attitude, kinematics
+        defects, terminal attitude) scale as ``T_ref^3``, the rate rows (initial rate, Euler
+        defects, terminal rate) and the bound rows (in ``U``) as ``T_ref^2``, and a bound
+        point's share of the horizon as ``T_ref``.
+
+        Parameters
+        ----------
+        lam_g : ndarray
+            Multipliers of the previous solve (on this NLP).
+        t_old, span_old : float
+            Start (s) and length (s) of the previous horizon.
+        t_new, span_new : float
+            Start and length of the new one (within the old).
+
+        Returns
+        -------
+        ndarray
+            A start for ``lam_g0`` of the warm solve.
+        """
+        from .transcription_lgr import bound_points
+
+        tr = self.warm
+        N, d = tr.N, tr.degree
+        lam = np.array(lam_g, dtype=float)
+        out = lam.copy()
+        r = span_new / span_old
+        ns = 7 * tr.n_state_nodes
+        weights = np.tile(tr.quad_weights, N)[:, None]
+        t_c_old = t_old + span_old * tr.control_times()
+        t_c_new = t_new + span_new * tr.control_times()
+        density = lam[7:ns].reshape(N * d, 7) / weights  # defect rows, one block per point
+        moved = np.stack([np.interp(t_c_new, t_c_old, density[:, j]) for j in range(7)],
+                         axis=1) * weights
+        moved[:, :4] *= r**3
+        moved[:, 4:] *= r**2
+        out[7:ns] = moved.ravel()
+        out[0:4] *= r**3
+        out[4:7] *= r**2
+        out[ns:ns + 3] *= r**3
+        out[ns + 3:ns + 6] *= r**2
+        n_bound = lam.size - tr.n_base_constraints
+        if n_bound:
+            pts = bound_points(d)
+            per_point = n_bound // (N * pts.size)  # 3 rows (box) or 1 (norm) per point
+            t_b_old = (t_old + span_old / N * (np.arange(N)[:, None] + pts[None, :])).ravel()
+            t_b_new = (t_new + span_new / N * (np.arange(N)[:, None] + pts[None, :])).ravel()
+            old = lam[tr.n_base_constraints:].reshape(-1, per_point)
+            out[tr.n_base_constraints:] = (np.stack(
+                [np.interp(t_b_new, t_b_old, old[:, j]) for j in range(per_point)], axis=1)
+                * r**3).ravel()
+        return out
+
+    def cold_starts(self, case, t, q, w, windings=(-2, -1, 0, 1, 2)):
+        """The generic starts of the global search for the horizon ``[t, T]`` from ``(q, w)``.
+
+        The guesses of :func:`.optimum.initial_guesses` (eigen-axis smoothsteps through the
+        windings ``theta + 2 pi m``, and the two coast guesses), for the slew from ``(q, w)``
+        to ``(qT, wT)`` in ``T - t``, on the receding mesh.
+
+        Parameters
+        ----------
+        case : Case
+            The slew (body, target, duration, actuator).
+        t : float
+            Start of the horizon (s).
+        q, w : array_like
+            The state at ``t``: attitude ``[x, y, z, w]`` (inertial to body), body rate (rad/s).
+        windings : sequence of int, optional
+            The windings of the eigen-axis guesses.
+
+        Returns
+        -------
+        dict
+            ``{name: (sign, p, x0)}``: the target sign (relative to ``case.qT``), the NLP
+            parameters and the decision vector of each start; names as in
+            :func:`.optimum.initial_guesses`.
+        """
+        from .optimum import initial_guesses
+
+        horizon = case.duration - float(t)
+        rest = case.with_changes(q0=q, w0=w, duration=horizon, sample_period=horizon)
+        out = {}
+        for name, (sign, traj) in initial_guesses(rest, case.qT, case.wT, windings).items():
+            p, scale = self.parameters(case, t, rest.q0, rest.w0, sign * case.qT)
+            out[name] = (sign, p, self.interpolated_guess(traj, rest.q0, rest.w0, scale))
+        return out
+
+    def solve(self, p, x0, bound=None, lam_g0=None, warm=True) -> RecedingSolution:
+        """Solve the NLP for parameters ``p`` from ``x0`` (and ``lam_g0`` when warm).
+
+        Parameters
+        ----------
+        p : ndarray
+            NLP parameters (:meth:`parameters`).
+        x0 : ndarray
+            Initial decision vector.
+        bound : ControlBound or None, optional
+            The scaled control bound (its kind must be :attr:`bound_kind`).
+        lam_g0 : ndarray, optional
+            Initial constraint multipliers (warm solves; zero if not given).
+        warm : bool, optional
+            Use the warm-start solver (else the cold one, which ignores ``lam_g0``).
+
+        Returns
+        -------
+        RecedingSolution
+            Never raises for solver trouble (``accepted`` says whether to use it).
+        """
+        tr = self.warm if warm else self.cold
+        lbg, ubg = tr.constraint_bounds(bound)
+        args = dict(x0=x0, p=p, lbg=lbg, ubg=ubg)
+        if warm and lam_g0 is not None:
+            args["lam_g0"] = lam_g0
+        started, cpu = time.perf_counter(), time.process_time()
+        try:
+            sol = tr.solver(**args)
+            stats = tr.solver.stats()
+            x = np.array(sol["x"]).ravel()
+            g = np.array(sol["g"]).ravel()
+            lam_g = np.array(sol["lam_g"]).ravel()
+            f = float(sol["f"])
+            status = str(stats.get("return_status", "unknown"))
+            iterations = int(stats.get("iter_count", -1))
+            viol = constraint_violation(g, lbg, ubg)
+        except Exception as exc:  # noqa: BLE001 - IPOPT / CasADi trouble is a result
+            x = lam_g = None
+            f, status, iterations, viol = float("nan"), f"exception: {exc}", -1, float("nan")
+        seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
+        accepted = (status in ACCEPTED_EXITS and x is not None and bool(np.all(np.isfinite(x)))
+                    and np.isfinite(f) and viol < FEASIBILITY_TOL)
+        return RecedingSolution(x, lam_g, f, status, iterations, seconds, cpu, viol, accepted)
