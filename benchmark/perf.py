@@ -83,7 +83,7 @@ FULL = dict(sim_cases=256, ref_cases=16, duration=180.0, mesh_sizes=(10, 20, 40,
             noise_draws=64, noise_ref_draws=2, contract_cases=64, contract_repeats=3,
             contract_calls=2000, robustness_case="paper-1",
             robustness_draws=256, robustness_ref_draws=4, robustness_workers=2,
-            robustness_optimum=True)
+            robustness_optimum=True, nmpc_case="paper-3", nmpc_intervals=10, nmpc_cold_updates=20)
 QUICK = dict(sim_cases=16, ref_cases=2, duration=20.0, mesh_sizes=(5, 10), sweep_sizes=(8, 16),
              worker_cases=(16,), memory_cases=50, optimum_case="paper-3",
              optimum_options=dict(mesh_intervals=10, windings=(0,), max_refinements=1,
@@ -91,7 +91,8 @@ QUICK = dict(sim_cases=16, ref_cases=2, duration=20.0, mesh_sizes=(5, 10), sweep
              family_cases=4, family_seed=11, noise_draws=4, noise_ref_draws=1,
              contract_cases=4, contract_repeats=1, contract_calls=50, robustness_case="paper-1",
              robustness_draws=4, robustness_ref_draws=1, robustness_workers=1,
-             robustness_optimum=False)
+             robustness_optimum=False, nmpc_case="paper-3",
+             nmpc_intervals=6, nmpc_cold_updates=3)
 
 
 def _machine() -> dict:
@@ -745,6 +746,82 @@ def bench_memory(cfg, emit):
 
 
 # ---------------------------------------------------------------------------------------------
+# NMPC: one warm re-solve against a cold solve of the same NLP
+# ---------------------------------------------------------------------------------------------
+def bench_nmpc_update(cfg, emit):
+    """``nmpc_update``: the warm re-solve of one NMPC update against a cold solve of the same NLP.
+
+    The ``nmpc`` law (:class:`solvers.laws.nmpc.NMPCLaw`, ``nmpc_intervals`` intervals) runs
+    its closed loop on ``nmpc_case`` (paper case 3, noise-free, the reference simulator); each
+    update's warm re-solve (the shifted primal-dual start, IPOPT ``warm_start_init_point``) is
+    the candidate. At ``nmpc_cold_updates`` evenly spaced updates the same NLP (the same
+    parameters: the state the closed loop measured there and the remaining horizon) is solved
+    cold in the same process: from the generic start a planner without a previous plan has,
+    the eigen-axis slerp guess towards the plan's target sign, with the optimum's IPOPT
+    settings. Baseline and candidate are the median wall times of one solve over those
+    updates (the CPU times are in the record); the relative difference of the costs is taken
+    where the cold solve reached the warm plan's local optimum (the note counts the updates
+    where it converged to another one: a cold start does not know which winding the loop is
+    following). Target: median warm re-solve <= 20 ms and ratio >= 5."""
+    from solvers.laws.nmpc import NMPCLaw
+    from solvers.optimal_control.receding import RecedingNLP
+    from solvers.simulators.simulate import simulate
+
+    from .casefile import load_case, resolve_case
+
+    case = load_case(resolve_case(cfg["nmpc_case"]))
+    law = NMPCLaw(case, intervals=cfg["nmpc_intervals"])
+    result = simulate(case, law)
+    warm = law.solves[0]
+    times = law.update_times()
+    t_hist = np.asarray(result.history["t"])
+    nlp = RecedingNLP(law.intervals, law.degree, None, law.tol, law.max_iter)  # built: cached
+    picks = np.unique(np.linspace(0, len(warm) - 1, cfg["nmpc_cold_updates"]).round()
+                      .astype(int))
+    rows = []
+    for k in picks:
+        t = float(times[k])
+        j = int(np.argmin(np.abs(t_hist - t)))  # the history grid starts each segment at t_k
+        starts = nlp.cold_starts(case, t, result.history["q"][j], result.history["w"][j],
+                                 windings=(0, -1))
+        _, p, x0 = next(v for name, v in starts.items()
+                        if name.startswith("eigen") and v[0] == law.target_signs[0])
+        cold = nlp.solve(p, x0, None, warm=False)
+        rows.append((t, cold, warm[k]))
+    same = [abs(c.f - w.f) / abs(w.f) for _, c, w in rows
+            if c.accepted and abs(c.f - w.f) <= 1e-6 * abs(w.f)]
+    other = len(rows) - len(same)
+    base = float(np.median([c.seconds for _, c, _ in rows]))
+    cand = float(np.median([w.seconds for _, _, w in rows]))
+    cand_all = float(np.median([w.seconds for w in warm]))
+    cpu = {"cold": float(np.median([c.cpu_seconds for _, c, _ in rows])),
+           "warm": float(np.median([w.cpu_seconds for _, _, w in rows])),
+           "warm_all": float(np.median([w.cpu_seconds for w in warm]))}
+    diff = max(same) if same else float("nan")
+    ratio = base / cand
+    passed = bool(cand <= 0.020 and ratio >= 5 and same and diff < 1e-8)
+    iters = (float(np.median([c.iterations for _, c, _ in rows])),
+             float(np.median([w.iterations for _, _, w in rows])))
+    note = (f"{case.name}, {law.intervals}x{law.degree} LGR mesh; median IPOPT iterations "
+            f"{iters[0]:g} cold vs {iters[1]:g} warm; median CPU {1e3 * cpu['cold']:.3g} ms vs "
+            f"{1e3 * cpu['warm']:.3g} ms; all {len(warm)} warm re-solves: median "
+            f"{1e3 * cand_all:.3g} ms wall, {1e3 * cpu['warm_all']:.3g} ms CPU; the cold solve "
+            f"reached the warm plan's optimum at {len(same)} of {len(rows)} updates"
+            + (f" (another local optimum at {other})" if other else "")
+            + f"; closed loop J_M={result.J_M:.12g}, err_T={result.err_T_deg:.2e} deg")
+    emit(dict(name="nmpc_update", ratio=ratio, baseline_seconds=base, candidate_seconds=cand,
+              max_rel_diff=diff, target="median warm re-solve <= 20 ms, ratio >= 5",
+              passed=passed, case=case.name, case_sha256=case.sha256,
+              intervals=law.intervals, degree=law.degree, cpu_seconds=cpu,
+              candidate_all_seconds=cand_all, updates=len(warm), cold_updates=len(rows),
+              cold_other_optimum=other,
+              iterations={"cold": [c.iterations for _, c, _ in rows],
+                          "warm": [w.iterations for w in warm]},
+              J_M=result.J_M, err_T_deg=result.err_T_deg, note=note),
+         _line("nmpc_update", ratio, base, cand, diff, note))
+
+
+# ---------------------------------------------------------------------------------------------
 def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     """Run every target (or those named in ``only``), print one line each, write ``out``."""
     from .io import provenance, write_json
@@ -789,6 +866,8 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
         bench_contract_checks(cfg, emit)
     if want("robustness"):
         bench_robustness(cfg, emit)
+    if want("nmpc"):
+        bench_nmpc_update(cfg, emit)
     report["total_seconds"] = time.perf_counter() - started
     report["machine"]["load_average_end"] = (list(os.getloadavg())
                                              if hasattr(os, "getloadavg") else None)
@@ -798,7 +877,7 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
 
 
 _TARGETS = ("simulator", "optimum", "mesh", "cases", "memory", "sweep_optimum", "noise_study",
-            "contract", "robustness")
+            "contract", "robustness", "nmpc")
 
 
 def _configure(parser):
