@@ -33,6 +33,8 @@ quaternions ``[x, y, z, w]`` inertial to body, rates in body axes.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from solvers.core.attitude import quat_conjugate, quat_multiply, rotvec_from_quat
@@ -42,7 +44,8 @@ from .errors import InputError
 from .io import atomic_write_text, provenance, write_csv, write_json
 
 __all__ = ["NOISE_LAWS", "NOISE_METRICS", "summarize", "terminal_deviation", "run_noise_study",
-           "exact_matched_J", "write_noise_study", "noise_markdown", "noise_figure"]
+           "exact_matched_J", "write_noise_study", "noise_markdown", "noise_figure",
+           "progress_bar"]
 
 NOISE_LAWS = ("lagrange", "osculating-fd", "osculating")
 NOISE_METRICS = ("gap", "gap_matched", "err_T_deg", "rate_err_T_deg_s", "J_M")
@@ -81,12 +84,27 @@ def exact_matched_J(case, optimum, q_T, w_T):
     return resolve_J(case, optimum, terminal=(q_T, w_T))
 
 
+def progress_bar(total, desc, progress=None, unit="run"):
+    """The progress bar of this study and of :func:`benchmark.sensitivity.run_study`: tqdm on
+    stderr, with the rule and settings of the sweep's bar
+    (:func:`benchmark.sweep.orchestrate.run_sweep`): ``progress`` True shows it, False hides it,
+    None shows it only when stderr is a terminal. tqdm's remaining-time estimate is from the
+    smoothed rate of the units done so far."""
+    from tqdm import tqdm
+
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    return tqdm(total=total, unit=unit, desc=desc, disable=not show, dynamic_ncols=True,
+                smoothing=0.1, file=sys.stderr)
+
+
 def run_noise_study(base, values, options, draws, laws=NOISE_LAWS, progress=None):
     """Run the study (module docstring); returns a JSON-ready dict with one row per
     (noise level, law) and the raw per-draw metrics under ``draws_data``.
 
     ``options`` is a :class:`benchmark.run.RunOptions`: its simulation options (seed = first
-    seed) and, unless None, its optimum options and cache directory.
+    seed) and, unless None, its optimum options and cache directory. ``progress``: a bar over
+    levels x laws x draws on stderr (:func:`progress_bar`: None shows it
+    when stderr is a terminal), advanced per draw as its matched optimum is solved.
     """
     import dataclasses
 
@@ -116,11 +134,12 @@ def run_noise_study(base, values, options, draws, laws=NOISE_LAWS, progress=None
                                        + [f"wT[{i}]" for i in range(3)])
     g_phi, g_w = _gradient_vectors(sens) if sens is not None else (None, None)
     rows, raw = [], {}
+    bar = progress_bar(len(values) * len(laws) * draws, base.name, progress, unit="draw")
     for value in values:
-        if progress is not None:
-            progress(f"noise_arcsec = {value:g}")
         sim_opts = dataclasses.replace(options.simulation, noise_arcsec=float(value))
         for law in laws:
+            bar.set_postfix_str(f"noise_arcsec = {value:g}: {law}", refresh=False)
+            bar.refresh()
             results = simulate_batch([base] * draws, law, sim_opts, seeds=seeds)
             per = {k: [] for k in NOISE_METRICS}
             per["J_m"], per["J_m_first_order_error"] = [], []
@@ -147,6 +166,7 @@ def run_noise_study(base, values, options, draws, laws=NOISE_LAWS, progress=None
                 per["gap_matched"].append(gm)
                 per["J_m"].append(Jm)
                 per["J_m_first_order_error"].append(fo_err)
+                bar.update(1)
             raw[f"{value:g}/{law}"] = per
             row = {"noise_arcsec": float(value), "law": law, "draws": draws,
                    "diverged": sum(r.status != "ok" for r in results),
@@ -157,6 +177,7 @@ def run_noise_study(base, values, options, draws, laws=NOISE_LAWS, progress=None
             errs = [e for e in per["J_m_first_order_error"] if e is not None]
             row["J_m_first_order_error_max"] = max(errs) if errs else None
             rows.append(row)
+    bar.close()
     return {**provenance(), "base_case": base.name, "base_case_sha256": base.sha256,
             "param": "noise_arcsec", "values": [float(v) for v in values], "draws": draws,
             "seeds": [seeds[0], seeds[-1]], "laws": list(laws), "J_opt": J_opt,

@@ -38,7 +38,17 @@ Parameters (the grid is data, :data:`PARAMS`):
                  per-case reference path (mean and std over the draws).
 
 The optimum does not depend on dt or on the measurement noise, so for those two parameters it
-is solved once for the base case and reused (only ``gap_matched`` needs a solve per run).
+is solved once for the base case and reused (only ``gap_matched`` needs a solve per run). For
+the other parameters each value's optimum and matched optima are solved by the family path of
+the sweeps (:func:`solvers.optimal_control.optimum.solve_optimum_family`: the same
+certification as ``slewbench run``, with the starts screened on a coarse mesh, the previous
+value's optimum as one more start and each matched optimum started from the value's own),
+not through the on-disk cache. The study computes only what its rows report: no curvature
+audit and no minimum time (``slewbench run`` on a varied case gives both).
+
+A progress bar over values x laws x draws, with the remaining time, goes to stderr when it is
+a terminal (``--no-progress``: never), as for ``slewbench sweep``.
+
 Every varied case is made by :meth:`Case.with_changes` (or :meth:`Case.with_sample_period`)
 and obeys the case's rules (:mod:`solvers.core.case`); a value that breaks one is reported with the
 case's own message, the same as a case file would get.
@@ -140,65 +150,116 @@ def _mean_std(values):
     return float(np.mean(vals)), float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0
 
 
+def _value_optima(case, sims, options, neighbours):
+    """The optimum of ``case`` and the matched optimum of every law that simulated ``"ok"``,
+    by :func:`solvers.optimal_control.optimum.solve_optimum_family` (the certification of
+    :func:`~solvers.optimal_control.optimum.solve_optimum`; the starts screened on a coarse mesh,
+    the previous value's optimum among them, and each matched optimum started from the case's
+    own). ``neighbours`` is the study's store of solved values: only the last one is kept, so
+    each value starts from its predecessor's. ``None`` if the family path raised
+    (:func:`benchmark.run.run_case` then solves the case on its own)."""
+    from solvers.optimal_control.optimum import solve_optimum_family
+
+    from .run import family_starts
+
+    laws = list(sims)
+    warm, matched = family_starts({law: [sims[law]] for law in laws}, 1, laws,
+                                  options.matched_gap)
+    try:
+        optima = solve_optimum_family([case], options.optimum, warm_starts=warm,
+                                      matched=matched, neighbours=neighbours)[0]
+    except Exception:  # noqa: BLE001 - run_case then solves and reports the case on its own
+        return None
+    del neighbours[:-1]
+    return optima
+
+
 def run_study(base, param, values, options, draws=5, progress=None):
     """Run the study; returns a JSON-ready dict with one row per (value, law).
 
     ``options`` is a :class:`benchmark.run.RunOptions`; its simulation seed is the first seed
-    of the Monte Carlo draws for ``noise_arcsec``.
+    of the Monte Carlo draws for ``noise_arcsec``. ``progress``: a bar over values x laws x
+    draws on stderr (:func:`benchmark.noise_study.progress_bar`: None shows it when stderr
+    is a terminal).
+
+    Only what the rows report is computed: no curvature audit and no minimum time (run_case's
+    extras of ``slewbench run``, independent of the rows). For a parameter that changes the
+    optimal problem, the optima of each value are solved by the family path
+    (:func:`_value_optima`; not through the on-disk cache, which holds per-case solves).
     """
-    from .run import run_case
+    from .noise_study import progress_bar
+    from .run import run_case, simulate_or_error
 
     if param not in PARAMS:
         raise InputError(unknown_name_message(param, PARAMS, "parameter"), field="--param")
     if param == "noise_arcsec" and draws < 1:
         raise InputError("must be >= 1", field="--draws")
     cases = [(v, vary_case(base, param, v)) for v in values]  # validate every value first
+    # the rows have no curvature audit (the same for every value of most parameters) and no
+    # minimum time (solved by run_case only when no optima are passed in)
+    options = dataclasses.replace(options, curvature_audit=False)
     shared = None
     if options.optimum is not None and param in ("dt", "noise_arcsec"):
         from .optimum_cache import cached_optimum
 
         shared = cached_optimum(base, options.optimum, options.cache_dir)
+    n_seeds = draws if param == "noise_arcsec" else 1
+    laws = options.laws
+    neighbours = []  # the study's own store: its numbers do not depend on earlier solves
     rows = []
-    for value, case in cases:
-        if progress is not None:
-            progress(f"{param} = {value:g}")
-        seeds = (range(options.simulation.seed, options.simulation.seed + draws)
-                 if param == "noise_arcsec" else [options.simulation.seed])
-        per_law = {}
-        optimum_J = optimum_status = None
-        for seed in seeds:
-            sim_opts = dataclasses.replace(
-                options.simulation, seed=seed,
-                noise_arcsec=value if param == "noise_arcsec" else options.simulation.noise_arcsec)
-            run_opts = dataclasses.replace(options, simulation=sim_opts)
-            # dt and noise do not change the optimal problem: one optimum serves every value
-            # (the matched optima are still solved per law by run_case).
-            outcome = run_case(case, run_opts, optima=None if shared is None else
-                               {"optimum": shared, "matched": {}})
-            entry = outcome["entry"]
-            if "optimum" in entry:
-                optimum_J = entry["optimum"].get("J")
-                optimum_status = entry["optimum"].get("status")
-            for law, m in entry["laws"].items():
-                per_law.setdefault(law, []).append(m)
-        for law, ms in per_law.items():
-            row = {"param": param, "value": float(value), "law": law,
-                   "status": ",".join(sorted({m["status"] for m in ms})), "draws": len(ms),
-                   "J_opt": optimum_J}
-            if param == "asymmetry":
-                row["physical"] = satisfies_triangle_inequality(case.inertia)
-            for key in METRICS:
-                mean, std = _mean_std([m.get(key) for m in ms])
-                row[key] = mean
-                if len(ms) > 1:
-                    row[key + "_std"] = std
-            if case.actuator is not None:  # columns only for studies with a limit
-                row["saturated_fraction"] = _mean_std([m.get("saturated_fraction")
-                                                       for m in ms])[0]
-                # a bound can make the optimum "infeasible" (shorter than the minimum time)
-                # or leave it uncertified: gaps are taken only against a certified one
-                row["optimum_status"] = optimum_status if options.optimum is not None else "off"
-            rows.append(row)
+    with progress_bar(len(cases) * len(laws) * n_seeds, base.name, progress) as bar:
+        for value, case in cases:
+            seeds = range(options.simulation.seed, options.simulation.seed + n_seeds)
+            per_law = {}
+            optimum_J = optimum_status = None
+            for seed in seeds:
+                sim_opts = dataclasses.replace(
+                    options.simulation, seed=seed,
+                    noise_arcsec=value if param == "noise_arcsec"
+                    else options.simulation.noise_arcsec)
+                run_opts = dataclasses.replace(options, simulation=sim_opts)
+                sims = {}
+                for spec in laws:
+                    bar.set_postfix_str(f"{param} = {value:g}: {spec.name}", refresh=False)
+                    bar.refresh()
+                    sims[spec.name] = simulate_or_error(case, spec, sim_opts)
+                if options.optimum is None:
+                    optima = None
+                elif shared is not None:
+                    # dt and noise do not change the optimal problem: one optimum serves every
+                    # value (the matched optima are still solved per law by run_case)
+                    optima = {"optimum": shared, "matched": {}}
+                else:
+                    bar.set_postfix_str(f"{param} = {value:g}: optima", refresh=False)
+                    bar.refresh()
+                    optima = _value_optima(case, sims, options, neighbours)
+                outcome = run_case(case, run_opts, simulations=sims, optima=optima)
+                entry = outcome["entry"]
+                if "optimum" in entry:
+                    optimum_J = entry["optimum"].get("J")
+                    optimum_status = entry["optimum"].get("status")
+                for law, m in entry["laws"].items():
+                    per_law.setdefault(law, []).append(m)
+                bar.update(len(laws))
+            for law, ms in per_law.items():
+                row = {"param": param, "value": float(value), "law": law,
+                       "status": ",".join(sorted({m["status"] for m in ms})), "draws": len(ms),
+                       "J_opt": optimum_J}
+                if param == "asymmetry":
+                    row["physical"] = satisfies_triangle_inequality(case.inertia)
+                for key in METRICS:
+                    mean, std = _mean_std([m.get(key) for m in ms])
+                    row[key] = mean
+                    if len(ms) > 1:
+                        row[key + "_std"] = std
+                if case.actuator is not None:  # columns only for studies with a limit
+                    row["saturated_fraction"] = _mean_std([m.get("saturated_fraction")
+                                                           for m in ms])[0]
+                    # a bound can make the optimum "infeasible" (shorter than the minimum
+                    # time) or leave it uncertified: gaps are taken only against a certified one
+                    row["optimum_status"] = (optimum_status if options.optimum is not None
+                                             else "off")
+                rows.append(row)
     return {**provenance(), "base_case": base.name, "base_case_sha256": base.sha256,
             "param": param, "param_label": PARAMS[param], "values": [float(v) for v in values],
             "draws": draws if param == "noise_arcsec" else 1,
@@ -277,21 +338,18 @@ def _cmd(args):
     if args.draws < 1:
         raise InputError("must be >= 1", field="--draws")
     options = run_options(args)
+    progress = False if args.no_progress else None  # the bar only on a terminal, as the sweep's
     if args.param == "noise_arcsec":
         # the Monte Carlo of the attitude-only laws: one batch per noise level
         from .noise_study import noise_markdown, run_noise_study, write_noise_study
 
-        study = run_noise_study(base, values, options, args.draws,
-                                progress=lambda s: print(f"{base.name}: {s} ...",
-                                                         file=sys.stderr, flush=True))
+        study = run_noise_study(base, values, options, args.draws, progress=progress)
         path = write_noise_study(study, args.out)
         print(noise_markdown(study))
         print("wrote " + ", ".join(str(path.with_suffix(e)) for e in (".json", ".csv", ".md",
                                                                         ".png")))
         return 0
-    study = run_study(base, args.param, values, options, draws=args.draws,
-                      progress=lambda s: print(f"{base.name}: {s} ...", file=sys.stderr,
-                                               flush=True))
+    study = run_study(base, args.param, values, options, draws=args.draws, progress=progress)
     path = write_study(study, args.out)
     print(study_markdown(study))
     exts = (".json", ".csv", ".md") + ((".png",) if args.param in TORQUE_PARAMS else ())
@@ -309,5 +367,7 @@ def add_parser(subparsers, add_common):
     p.add_argument("--draws", type=int, default=5,
                    help="Monte Carlo draws per value for --param noise_arcsec (default 5)")
     p.add_argument("--out", default="results/sensitivity", help="output directory")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (by default one on stderr when it is a terminal)")
     add_common(p)
     p.set_defaults(func=_cmd)
