@@ -289,10 +289,11 @@ def test_nmpc_without_a_first_plan_is_not_applicable():
     # 180 deg in 2 s under |M_i| <= 1 N m: below the minimum time (3.243 s, Bilimoria and Wie)
     case = Case.build("too-short", [1.0, 1.0, 1.0], 2.0, 0.1, [0, 0, 0, 1.0], np.zeros(3),
                       [1.0, 0, 0, 0], wT=np.zeros(3), max_torque=[1.0, 1.0, 1.0])
-    result = simulate(case, "nmpc", max_iter=10)
+    result = simulate(case, "nmpc", intervals=3)  # a coarse mesh: infeasible is found fast
     assert result.status == "not_applicable"
     assert result.message.startswith("no first plan: no start of the minimum-torque NLP over "
                                      "[0, T] converged (eigen[-2]: IPOPT exit ")
+    assert "Infeasible_Problem_Detected" in result.message
 
 
 def test_nmpc_options_are_validated_and_recorded():

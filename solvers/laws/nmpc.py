@@ -90,7 +90,12 @@ hold
 tol
     IPOPT ``tol`` of every solve (scaled NLP; default 1e-10).
 max_iter
-    IPOPT iteration limit per re-solve (default 100).
+    IPOPT iteration limit per solve (default 100): a start of the first plan's search that has
+    not converged by then is dropped (the optimum allows 1000; on the paper's cases the start
+    of the first plan converges in at most 17 iterations, and the starts that need more than
+    100 end at an optimum 70 times costlier (paper case 2) or nowhere (paper case 3); on a
+    box-limited slew the windings the bound makes infeasible are dropped after 100 iterations
+    instead of being proven infeasible after about 200).
 
 Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rates and torques
 in body axes; SI units.
