@@ -78,10 +78,11 @@ def _load_json(path):
 
 
 def _strip_timing(value):
-    """Drop every key naming a duration or a clock (``seconds``, ``solve_seconds``, ...)."""
+    """Drop every key naming a duration or a clock (``seconds``, ``solve_seconds``,
+    ``cpu_per_update_s``, ...)."""
     if isinstance(value, dict):
         return {k: _strip_timing(v) for k, v in value.items()
-                if "seconds" not in k and "time" not in k}
+                if "seconds" not in k and "time" not in k and not k.startswith("cpu_")}
     if isinstance(value, list):
         return [_strip_timing(v) for v in value]
     return value
