@@ -43,8 +43,10 @@ the other parameters each value's optimum and matched optima are solved by the f
 the sweeps (:func:`solvers.optimal_control.optimum.solve_optimum_family`: the same
 certification as ``slewbench run``, with the starts screened on a coarse mesh, the previous
 value's optimum as one more start and each matched optimum started from the value's own),
-not through the on-disk cache. The study computes only what its rows report: no curvature
-audit and no minimum time (``slewbench run`` on a varied case gives both).
+not through the on-disk cache. A bounded value whose certified minimum time exceeds the
+duration (by more than :data:`INFEASIBLE_MARGIN`) is reported ``infeasible`` without the search
+that could only fail. The study computes only what its rows report: no curvature audit and no
+minimum time otherwise (``slewbench run`` on a varied case gives both).
 
 A progress bar over values x laws x draws, with the remaining time, goes to stderr when it is
 a terminal (``--no-progress``: never), as for ``slewbench sweep``.
@@ -156,12 +158,18 @@ def _value_optima(case, sims, options, neighbours):
     :func:`~solvers.optimal_control.optimum.solve_optimum`; the starts screened on a coarse mesh,
     the previous value's optimum among them, and each matched optimum started from the case's
     own). ``neighbours`` is the study's store of solved values: only the last one is kept, so
-    each value starts from its predecessor's. ``None`` if the family path raised
+    each value starts from its predecessor's. A bounded case whose minimum time proves it
+    infeasible is not searched (:func:`_infeasible_by_min_time`; its matched optima are then
+    solved by run_case, through the cache). ``None`` if the family path raised
     (:func:`benchmark.run.run_case` then solves the case on its own)."""
     from solvers.optimal_control.optimum import solve_optimum_family
 
     from .run import family_starts
 
+    if case.actuator is not None:
+        infeasible = _infeasible_by_min_time(case, options.optimum)
+        if infeasible is not None:  # the matched optima: run_case solves them per law
+            return {"optimum": infeasible, "matched": {}}
     laws = list(sims)
     warm, matched = family_starts({law: [sims[law]] for law in laws}, 1, laws,
                                   options.matched_gap)
@@ -172,6 +180,44 @@ def _value_optima(case, sims, options, neighbours):
         return None
     del neighbours[:-1]
     return optima
+
+
+#: A bounded case is taken as infeasible before its optimum is searched for when its duration is
+#: below its certified minimum time by more than this share (far beyond the collocation's
+#: error, so that the search could only have failed).
+INFEASIBLE_MARGIN = 1e-3
+
+
+def _infeasible_by_min_time(case, optimum_options):
+    """The ``"infeasible"`` result the bounded search would end in, decided first.
+
+    :func:`solvers.optimal_control.optimum.solve_optimum` declares a bounded case infeasible
+    when no start converges and the duration is below the minimum time under the bound; a
+    search whose every start fails costs 100-180 s on paper-1, the minimum time 10-20 s. With
+    the minimum time certified and the duration below it by more than
+    :data:`INFEASIBLE_MARGIN`, no torque within the bound reaches the target, so the search is
+    not run. None otherwise (the search runs and decides)."""
+    import time
+
+    from solvers.optimal_control.min_time import solve_min_time
+    from solvers.optimal_control.optimum import OptimumResult, minimum_time_lower_bound
+
+    started = time.perf_counter()
+    try:
+        mt = solve_min_time(case)
+    except Exception:  # noqa: BLE001 - undecided: the search decides
+        return None
+    T = case.duration
+    if mt.status != "certified" or not T < mt.T * (1.0 - INFEASIBLE_MARGIN):
+        return None
+    message = (f"the duration {T:g} s is shorter than the minimum time {mt.T:.10g} s under the "
+               f"bound {case.actuator} (minimum time certified); no torque within the bound "
+               f"reaches the target in {T:g} s (decided from the minimum time, before the "
+               f"search)")
+    return OptimumResult("infeasible", message, float("nan"), None, 0, 0,
+                         time.perf_counter() - started, [], {}, None, optimum_options.as_dict(),
+                         {}, [], {"lower_bound_T": minimum_time_lower_bound(case),
+                                  "min_time": mt.to_dict()})
 
 
 def run_study(base, param, values, options, draws=5, progress=None):

@@ -112,3 +112,27 @@ def test_a_torque_study_has_run_cases_optima_and_no_extras(monkeypatch):
                 assert row[key] is None, key
             else:
                 assert row[key] == pytest.approx(law[key], rel=1e-6, abs=1e-9), key
+
+
+@pytest.mark.slow
+def test_an_infeasible_bound_is_decided_by_the_minimum_time_as_the_solver_does():
+    """Rest-to-rest eigen-axis slew of a sphere under |M| <= 0.05 N m: the minimum time is
+    2 sqrt(phi I / m) = 10.57 s (bang-bang), above T = 8 s. The study reports it infeasible
+    from the minimum time, as solve_optimum does, without the search."""
+    from benchmark.sensitivity import _infeasible_by_min_time, vary_case
+    from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
+
+    inertia, phi, T = 2.0, np.radians(40.0), 8.0
+    base = Case.build("sphere", [inertia] * 3, T, 1.0, [0, 0, 0, 1], [0, 0, 0],
+                      [0, 0, np.sin(phi / 2), np.cos(phi / 2)], wT=[0, 0, 0])
+    case = vary_case(base, "max_torque", 0.05)
+    options = OptimumOptions(search=False, mesh_intervals=8, hs_intervals=40)
+    ours = _infeasible_by_min_time(case, options)
+    solver = solve_optimum(case, options)
+    assert ours.status == solver.status == "infeasible"
+    assert np.isnan(ours.J) and np.isnan(solver.J)
+    T_min = ours.certification["min_time"]["T"]
+    assert T_min == pytest.approx(2 * np.sqrt(phi * inertia / 0.05), rel=1e-6)
+    assert T_min == pytest.approx(solver.certification["min_time"]["T"], rel=1e-12)
+    # a feasible bound is left to the search
+    assert _infeasible_by_min_time(vary_case(base, "max_torque", 0.12), options) is None
