@@ -737,8 +737,8 @@ def pareto_figure(board):
     -------
     matplotlib.figure.Figure
         One point per law with a cost and a completed case: x the CPU time of one update plus
-        one command (s, log scale), y the median gap over the completed cases (%), labelled
-        with the law and its completed cases; the laws that completed no case or have no
+        one command (s, log scale), y the median gap over the completed cases (%, linear
+        within +-1 % and logarithmic beyond), in a legend with each law's completed cases; the laws that completed no case or have no
         cost are named below the axes.
     """
     fig, axes = _figure(size=(8.5, 4.6))
@@ -765,6 +765,9 @@ def pareto_figure(board):
 
     ax.xaxis.set_major_locator(LogLocator(base=10.0))
     ax.xaxis.set_minor_formatter(NullFormatter())
+    # gaps span from 0 (the planners) to thousands of percent: linear within +-1 %, then log
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.axhline(0.0, color="0.5", lw=0.8, zorder=1)
     ax.margins(y=0.2)
     if ax.collections:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
