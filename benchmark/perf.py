@@ -172,12 +172,33 @@ def bench_simulator(cfg, emit):
 # ---------------------------------------------------------------------------------------------
 # the law contract's checks: what they cost the batched simulator
 # ---------------------------------------------------------------------------------------------
-class _Unchecked:
-    """``GuardedLaw``'s place taken by the law itself: the loop as it was before the checks."""
+def _unchecked_class():
+    """``GuardedLaw`` with its checks removed: every method hands the law's output straight on.
 
-    def __new__(cls, law, n, duration):
-        law.nonfinite_at = np.full(n, np.inf)
-        return law
+    The baseline of :func:`bench_contract_checks`: the same wrapper and loop, without the
+    shape, dtype, order and finiteness checks (and without the CPU clock)."""
+    from solvers.simulators.loop import GuardedLaw
+
+    class Unchecked(GuardedLaw):
+        def __init__(self, law, n, duration, timed=False):
+            super().__init__(law, n, duration, timed=False)
+
+        def not_applicable(self):
+            return self.law.not_applicable()
+
+        def update_times(self):
+            return np.asarray(self.law.update_times(), dtype=float)
+
+        def update(self, t, q_measured, w_measured=None):
+            return self.law.update(t, q_measured, w_measured)
+
+        def command(self, t, q, w):
+            return self.law.command(t, q, w)
+
+        def feedforward(self, times):
+            return self.law.feedforward(times)
+
+    return Unchecked
 
 
 def _timed_batch(cases, law, checked, repeats):
@@ -188,7 +209,7 @@ def _timed_batch(cases, law, checked, repeats):
     best, results = np.inf, None
     for _ in range(repeats):
         if not checked:
-            loop.GuardedLaw = _Unchecked
+            loop.GuardedLaw = _unchecked_class()
         try:
             t0 = time.perf_counter()
             results = simulate_batch(cases, law)
@@ -200,7 +221,7 @@ def _timed_batch(cases, law, checked, repeats):
 
 def bench_contract_checks(cfg, emit):
     """The batched simulator with the contract checks (GuardedLaw) against the same loop with
-    the law in its place (no checks), same process, same cases, best of ``contract_repeats``
+    the checks removed (:func:`_unchecked_class`), same process, same cases, best of ``contract_repeats``
     alternating runs; every J_M must be bit-identical (the checks change no number). Also the
     cost of each check per call, from a micro-benchmark of the wrapped against the bare law.
     Target: the checks slow the batched simulator by at most 5 %."""
