@@ -203,6 +203,12 @@ def test_the_committed_leaderboard_is_of_the_committed_library():
     for record, entry in zip(board["cases"], entries):
         assert record["case_sha256"] == entry.case.sha256
         assert record["J_star"] == entry.J_star
-        assert record["J_star_resolved"] == pytest.approx(entry.J_star, rel=1e-8)
-    assert board["complete"] and {law["law"] for law in board["laws"]} == {
-        "lagrange", "osculating", "osculating-fd"}
+        if board["resolve_optimum"]:
+            assert record["J_star_resolved"] == pytest.approx(entry.J_star, rel=1e-8)
+        else:
+            assert record["J_star_resolved"] is None
+    # leaderboard v2: every built-in law, the figure beside the tables
+    from solvers.laws import LAW_NAMES
+
+    assert board["complete"] and {law["law"] for law in board["laws"]} == set(LAW_NAMES)
+    assert (ROOT / "results" / "leaderboard" / board["figure"]).stat().st_size > 0
