@@ -23,8 +23,14 @@ Per (case, level, law) the study reports, over its ``N`` draws:
   ``--no-matched-gap`` skips it): their median, 90th and 99th percentiles (numpy's linear
   interpolation) and worst (largest) over the **completed** draws, the rule of the
   leaderboard (a law that misses the target spends less than J* and must not win by it);
+* ``gap_all``: the gap over every draw that ended (status ok), completed or not (what a law
+  that never completes a case spends: paper-3's Lagrange law misses the target rate by
+  0.39 deg/s with an exact model);
 * ``err_T_deg``, ``rate_err_T_deg_s`` (terminal attitude and rate errors) and
-  ``peak_torque`` (N m): the same statistics over every draw that ended (status ok).
+  ``peak_torque`` (N m): the same statistics over every draw that ended.
+
+A level without any error is the nominal case, the same for every draw: it runs once (its
+row has ``draws = 1``), the reference the other levels degrade from.
 
 Draws run batched: the draws of one (case, level, law) are split into parts of
 :data:`DRAWS_PER_PART`, each one batch of :func:`solvers.simulators.batch.simulate_batch`
@@ -36,7 +42,8 @@ seed gives the same numbers.
 
 Output (atomically written, with the code version, the case hashes and every setting):
 ``DIR/robustness.md``, ``robustness.csv`` (one row per case, level and law),
-``robustness.json`` (the rows, every draw's metrics and perturbation) and a figure per case,
+``robustness.json`` (the rows and every setting), ``robustness_draws.json`` (every draw's
+metrics and perturbation, compact) and a figure per case,
 ``robustness_<case>.png`` (box plots of the gap and the terminal errors per law and level).
 """
 
@@ -65,11 +72,11 @@ DRAWS_PER_PART = 128
 #: The laws of the study by default.
 DEFAULT_LAWS = "lagrange,osculating,osculating-fd"
 #: Per-draw metrics with statistics: the gaps over completed draws, the rest over ok draws.
-METRICS = ("gap", "gap_matched", "err_T_deg", "rate_err_T_deg_s", "peak_torque")
+METRICS = ("gap", "gap_matched", "gap_all", "err_T_deg", "rate_err_T_deg_s", "peak_torque")
 GAP_METRICS = ("gap", "gap_matched")
 STATS = ("median", "p90", "p99", "worst")
 PART_FORMAT = "slewbench-robustness-part/1"
-OUTPUT_FILES = ("robustness.md", "robustness.csv", "robustness.json")
+OUTPUT_FILES = ("robustness.md", "robustness.csv", "robustness.json", "robustness_draws.json")
 _RECORD_KEYS = ("J_M", "J_matched", "err_T_deg", "err_T_next_deg", "rate_err_T_deg_s",
                 "peak_torque", "saturated_fraction")
 
@@ -362,7 +369,8 @@ def plan_parts(cases, laws, levels, draws, seed, simulation, optima, group=None,
     laws : sequence of LawSpec
     levels : list of Uncertainty
     draws : int
-        Draws per case and level.
+        Draws per case and level (one for a level without any error: the nominal case,
+        deterministic).
     seed : int
         The study's seed.
     simulation : SimulationOptions
@@ -385,7 +393,8 @@ def plan_parts(cases, laws, levels, draws, seed, simulation, optima, group=None,
     from .uncertainty import draw_perturbation
 
     per_part = per_part or DRAWS_PER_PART
-    perturbations = {(c, k): [draw_perturbation(case, level, seed, d) for d in range(draws)]
+    perturbations = {(c, k): [draw_perturbation(case, level, seed, d)
+                              for d in range(draws if level.is_random else 1)]
                      for k, level in enumerate(levels) for c, case in enumerate(cases)}
     groups = {}
     for c, case in enumerate(cases):
@@ -458,7 +467,8 @@ def summarize_draws(records, J_star, floor):
     row : dict
         ``draws``, ``ok``, ``completed``, ``completion``, ``failures`` (diverged or error),
         ``not_applicable``, ``matched_failed`` and per metric of :data:`METRICS` its
-        :func:`statistics` (gaps over completed draws, the rest over ok draws).
+        :func:`statistics` (``gap`` and ``gap_matched`` over completed draws; ``gap_all``,
+        the gap over every draw that ended, and the rest over ok draws).
     per_draw : dict
         Metric -> list per draw (``None`` where not defined), and ``completed``, ``status``.
     """
@@ -472,7 +482,7 @@ def summarize_draws(records, J_star, floor):
         gap = relative_gap(r.get("J_M"), J_star, floor)[0] if ok else None
         matched = (relative_gap(r.get("J_M"), r.get("J_matched"), floor)[0]
                    if ok and r.get("J_matched") is not None else None)
-        for key, value in (("gap", gap), ("gap_matched", matched),
+        for key, value in (("gap", gap), ("gap_matched", matched), ("gap_all", gap),
                            ("err_T_deg", r.get("err_T_deg")),
                            ("rate_err_T_deg_s", r.get("rate_err_T_deg_s")),
                            ("peak_torque", r.get("peak_torque")), ("J_M", r.get("J_M")),
@@ -563,9 +573,10 @@ def run_robustness(cases, laws, out_dir, *, levels, draws, seed=0, optimum_optio
         for k, level in enumerate(levels):
             for law in laws:
                 got = records.get((case.name, k, law.name), {})
-                if len(got) < draws:
+                n = draws if level.is_random else 1  # the nominal level is deterministic
+                if len(got) < n:
                     continue  # not finished (an interrupted run): no row yet
-                row, per = summarize_draws([got[d] for d in range(draws)], J_star, floor)
+                row, per = summarize_draws([got[d] for d in range(n)], J_star, floor)
                 rows.append({"case": case.name, "level": k, "label": level.label,
                              **level.as_dict(), "law": law.name, "J_star": J_star, **row})
                 draws_data[f"{case.name}/{k}/{law.name}"] = per
@@ -589,9 +600,9 @@ def run_robustness(cases, laws, out_dir, *, levels, draws, seed=0, optimum_optio
         "simulation": simulation.as_dict(),
         "optimum_options": None if optimum_options is None else optimum_options.as_dict(),
         "completion_rule": completion_rule(),
-        "statistics": "gap, gap_matched over completed draws; err_T_deg, rate_err_T_deg_s, "
-                      "peak_torque over ok draws; median, p90, p99 (numpy linear), worst = "
-                      "largest",
+        "statistics": "gap, gap_matched over completed draws; gap_all, err_T_deg, "
+                      "rate_err_T_deg_s, peak_torque over ok draws (every draw that ended); "
+                      "median, p90, p99 (numpy linear), worst = largest",
         "executor": described,
         "complete": len(rows) == len(cases) * len(levels) * len(laws),
         "rows": rows,
@@ -634,8 +645,10 @@ def robustness_markdown(study) -> str:
              f"of qT with a rate within {rule['rate_tolerance_deg_s']:g} deg/s of wT (the true "
              "target). gap = (J_M - J*)/J* against the true body's certified optimum and "
              "gap_matched against the optimum to the state the draw reached, over the "
-             "completed draws; terminal errors and peak torque over every draw that ended. "
-             "p90/p99: 90th/99th percentiles; worst: the largest.", "",
+             "completed draws; \"every ended\": the gap over every draw that ended, completed "
+             "or not; terminal errors and peak torque over every draw that ended. p90/p99: "
+             "90th/99th percentiles; worst: the largest. A level without any error is the "
+             "nominal case and runs once.", "",
              "| level | inertia | bias [N m s] | scale | misalignment [deg] | noise [arcsec] |",
              "|---|---:|---:|---:|---:|---:|"]
     for lv in levels:
@@ -652,16 +665,17 @@ def robustness_markdown(study) -> str:
             lines += [f"![gap and terminal errors per law]({study['figures'][case['name']]})",
                       ""]
         lines += ["| level | law | completed | failed | gap median | gap p90 | gap p99 | "
-                  "gap worst | gap_matched median | gap_matched p90 | err_T p90 [deg] | "
-                  "err_T worst [deg] | rate err p90 [deg/s] | rate err worst [deg/s] | "
-                  "peak torque median [N m] | peak torque worst [N m] |",
-                  "|---|---|---:|---:|" + "---:|" * 12]
+                  "gap worst | gap p90, every ended | gap_matched median | gap_matched p90 | "
+                  "err_T p90 [deg] | err_T worst [deg] | rate err p90 [deg/s] | rate err "
+                  "worst [deg/s] | peak torque median [N m] | peak torque worst [N m] |",
+                  "|---|---|---:|---:|" + "---:|" * 13]
         for r in (r for r in study["rows"] if r["case"] == case["name"]):
             g, gm = r["gap"], r["gap_matched"]
             lines.append(
                 f"| {r['label']} | `{r['law']}` | {r['completed']}/{r['draws']} | "
                 f"{r['failures']} | {_pct(g['median'])} | {_pct(g['p90'])} | "
-                f"{_pct(g['p99'])} | {_pct(g['worst'])} | {_pct(gm['median'])} | "
+                f"{_pct(g['p99'])} | {_pct(g['worst'])} | {_pct(r['gap_all']['p90'])} | "
+                f"{_pct(gm['median'])} | "
                 f"{_pct(gm['p90'])} | {_sci(r['err_T_deg']['p90'])} | "
                 f"{_sci(r['err_T_deg']['worst'])} | {_sci(r['rate_err_T_deg_s']['p90'])} | "
                 f"{_sci(r['rate_err_T_deg_s']['worst'])} | "
@@ -671,9 +685,9 @@ def robustness_markdown(study) -> str:
 
 
 def robustness_figure(study, case):
-    """Box plots per law and level for one case: gap (completed draws), gap_matched, terminal
-    attitude and rate errors (ok draws). Boxes quartiles, whiskers 10th to 90th percentile,
-    points beyond."""
+    """Box plots per law and level for one case: the gap and gap_matched, the terminal attitude
+    and rate errors, over every draw that ended, the completed share written above each gap
+    box. Boxes quartiles, whiskers 10th to 90th percentile, points beyond."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -681,55 +695,57 @@ def robustness_figure(study, case):
 
     laws = [law["name"] for law in study["laws"]]
     levels = study["levels"]
-    panels = [("gap", "gap to J* [%] (completed draws)", 100.0, True),
-              ("gap_matched", "gap_matched [%] (completed draws)", 100.0, True),
-              ("err_T_deg", "terminal attitude error [deg]", 1.0, False),
-              ("rate_err_T_deg_s", "terminal rate error [deg/s]", 1.0, False)]
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
+    rule = study["completion_rule"]
+    panels = [("gap", "gap to J* [%] (label: completed/draws)", 100.0, None),
+              ("gap_matched", "gap_matched [%]", 100.0, None),
+              ("err_T_deg", "terminal attitude error [deg]", 1.0,
+               rule["attitude_tolerance_deg"]),
+              ("rate_err_T_deg_s", "terminal rate error [deg/s]", 1.0,
+               rule["rate_tolerance_deg_s"])]
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.5), constrained_layout=True)
     width = 0.8 / max(1, len(laws))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    rule = study["completion_rule"]
-    for ax, (key, label, scale, completed_only) in zip(axes.flat, panels):
+    for ax, (key, label, scale, tolerance) in zip(axes.flat, panels):
         positive = True
         for j, law in enumerate(laws):
-            data, pos = [], []
+            data, pos, counts = [], [], []
             for lv in levels:
                 per = study["draws_data"].get(f"{case}/{lv['level']}/{law}")
                 if per is None:
                     continue
-                vals = [v * scale for v, d, s in zip(per[key], per["completed"], per["status"])
-                        if v is not None and (d if completed_only else s == "ok")]
+                vals = [v * scale for v, s in zip(per[key], per["status"])
+                        if v is not None and s == "ok"]
                 if vals:
                     data.append(vals)
                     pos.append(lv["level"] + (j - (len(laws) - 1) / 2) * width)
+                    counts.append(f"{sum(per['completed'])}/{len(per['completed'])}")
                     positive = positive and min(vals) > 0
             if not data:
                 continue
+            color = colors[j % len(colors)]
             ax.boxplot(data, positions=pos, widths=0.9 * width, whis=(10, 90),
                        patch_artist=True, manage_ticks=False,
-                       boxprops=dict(facecolor=colors[j % len(colors)], alpha=0.5),
+                       boxprops=dict(facecolor=color, alpha=0.5),
                        medianprops=dict(color="black"),
                        flierprops=dict(marker=".", markersize=3, alpha=0.5))
-            ax.plot([], [], "s", color=colors[j % len(colors)], alpha=0.5, label=law)
-        if key == "err_T_deg":
-            ax.axhline(rule["attitude_tolerance_deg"], color="red", lw=0.8, ls="--",
-                       label="completion tolerance")
-        if key == "rate_err_T_deg_s":
-            ax.axhline(rule["rate_tolerance_deg_s"], color="red", lw=0.8, ls="--",
-                       label="completion tolerance")
-        if positive and not completed_only:
+            ax.plot([], [], "s", color=color, alpha=0.5, label=law)
+            if key == "gap":
+                for x, vals, text in zip(pos, data, counts):
+                    ax.annotate(text, (x, max(vals)), textcoords="offset points",
+                                xytext=(0, 3), ha="center", fontsize=6, color=color)
+        if tolerance is not None:
+            ax.axhline(tolerance, color="red", lw=0.8, ls="--", label="completion tolerance")
+        if positive:
             ax.set_yscale("log")
+        elif scale == 100.0:  # a gap below the optimum (a law that misses wT) is negative
+            ax.set_yscale("symlog", linthresh=1.0)
         ax.set_xticks([lv["level"] for lv in levels])
         ax.set_xticklabels([lv["label"].replace(", ", "\n") for lv in levels], fontsize=7)
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    for ax in axes.flat:
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
-            break
     axes.flat[2].legend(fontsize=8)
-    fig.suptitle(f"{case}: {study['draws']} draws per level (seed {study['seed']}); box "
-                 "quartiles, whiskers 10th-90th percentile")
+    fig.suptitle(f"{case}: {study['draws']} draws per level (seed {study['seed']}), every "
+                 "draw that ended; box quartiles, whiskers 10th-90th percentile")
     return fig
 
 
@@ -741,10 +757,10 @@ def _csv_columns():
 
 
 def write_robustness(study, out_dir, figure=True):
-    """Write robustness.md, .csv, .json and a figure per case (atomically); returns the JSON
-    path."""
+    """Write robustness.md, .csv, .json, robustness_draws.json and a figure per case
+    (atomically); returns the path of robustness.json."""
     from .figures import save_png
-    from .io import atomic_write_text, write_csv, write_json
+    from .io import atomic_write_text, json_safe, write_csv, write_json
 
     out = Path(out_dir)
     study["figures"] = {}
@@ -774,7 +790,18 @@ def write_robustness(study, out_dir, figure=True):
                 f"statistics: {study['statistics']}; gaps as fractions"]
     write_csv(out / "robustness.csv", columns, table, comments)
     atomic_write_text(out / "robustness.md", robustness_markdown(study))
-    return write_json(out / "robustness.json", study)
+    # every draw's metrics and perturbation, compact (a few MB indented)
+    per_draw = {k: study[k] for k in _PER_DRAW}
+    atomic_write_text(out / "robustness_draws.json",
+                      json.dumps(json_safe({**{k: study[k] for k in ("version", "git_commit",
+                                                                    "draws", "seed")},
+                                            **per_draw}), separators=(",", ":")) + "\n")
+    summary = {k: v for k, v in study.items() if k not in _PER_DRAW}
+    summary["per_draw_file"] = "robustness_draws.json"
+    return write_json(out / "robustness.json", summary)
+
+
+_PER_DRAW = ("draws_data", "perturbations")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -811,8 +838,10 @@ def add_parser(subparsers, add_common=None):
                    help="the study's seed (draw d: generator [seed, d], noise seed seed + d)")
     p.add_argument("--out", default="results/robustness-run", help="output directory")
     p.add_argument("--inertia-error", default="0.05", metavar="F[,F...]",
-                   help="relative inertia error, 1 sigma per principal moment and (rad) per "
-                        "axis of the principal axes' rotation; a list gives one level each")
+                   help="relative inertia error, 1 sigma: the rms relative error of the "
+                        "principal moments (drawn through the mass distribution, so every "
+                        "draw is a body) and, in rad, per axis of the principal axes' "
+                        "rotation; a comma-separated list gives one level each")
     p.add_argument("--bias-error", type=float, default=0.0,
                    help="momentum-bias error, N m s per body axis (1 sigma)")
     p.add_argument("--actuator-scale", type=float, default=0.0,

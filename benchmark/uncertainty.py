@@ -118,6 +118,12 @@ class Uncertainty:
         return dataclasses.asdict(self)
 
     @property
+    def is_random(self) -> bool:
+        """Whether any error is non-zero (a level without one is the nominal case, every draw
+        the same: a study runs it once)."""
+        return any(getattr(self, f.name) for f in dataclasses.fields(self))
+
+    @property
     def label(self) -> str:
         """A short label of the non-zero errors, e.g. ``"inertia 5%, noise 10 arcsec"``."""
         parts = []

@@ -119,8 +119,9 @@ def test_zero_perturbation_is_the_nominal_run_bit_for_bit(tmp_path):
     for law in ("lagrange", "osculating-fd"):
         (nominal,) = simulate_batch([case], law)
         per = study["draws_data"][f"short/0/{law}"]
-        assert per["J_M"] == [nominal.J_M] * 3
-        assert per["err_T_deg"] == [nominal.err_T_deg] * 3
+        assert per["J_M"] == [nominal.J_M]  # no error at all: the nominal case, run once
+        assert per["err_T_deg"] == [nominal.err_T_deg]
+    assert {r["draws"] for r in study["rows"]} == {1}
     # with noise: draw d is the nominal run with noise seed 5 + d
     study = run_robustness([case], ["lagrange"], tmp_path / "noisy", levels=[
         Uncertainty(noise_arcsec=30.0)], draws=2, seed=5, executor=LocalExecutor(1),
@@ -128,8 +129,7 @@ def test_zero_perturbation_is_the_nominal_run_bit_for_bit(tmp_path):
     for d in range(2):
         (nominal,) = simulate_batch([case], "lagrange",
                                     SimulationOptions(noise_arcsec=30.0, seed=5 + d))
-        assert study["draws_data"]["short/0/lagrange"]["J_M"][d] == pytest.approx(
-            nominal.J_M, rel=1e-13)
+        assert study["draws_data"]["short/0/lagrange"]["J_M"][d] == nominal.J_M
 
 
 def test_statistics_and_the_completion_rule():
@@ -222,8 +222,10 @@ def test_command_writes_tables_and_figure_and_repeats(tmp_path):
         assert main(["robustness", *argv]) == 0
         for name in ("robustness.md", "robustness.csv", "robustness_short.png"):
             assert (tmp_path / f"run{k}" / name).stat().st_size > 0
-        out.append(json.loads((tmp_path / f"run{k}" / "robustness.json").read_text()))
+        out.append({**json.loads((tmp_path / f"run{k}" / "robustness.json").read_text()),
+                    **json.loads((tmp_path / f"run{k}" / "robustness_draws.json").read_text())})
     assert out[0]["rows"] == out[1]["rows"] and out[0]["draws_data"] == out[1]["draws_data"]
+    assert out[0]["perturbations"] == out[1]["perturbations"]
     assert [lv["inertia_error"] for lv in out[0]["levels"]] == [0.02, 0.1]
     # more inertia error, more terminal error for the same draws (common random numbers)
     worst = [r["err_T_deg"]["worst"] for r in out[0]["rows"]]
