@@ -73,7 +73,9 @@ def test_bad_limits_name_the_field_and_the_file(tmp_path, text, expect):
 
 
 def test_missing_key_in_the_table(tmp_path):
-    with pytest.raises(InputError, match="actuator.max_torque: missing required key"):
+    """An empty [actuator] table says what it may hold: a limit or the actuator's errors."""
+    with pytest.raises(InputError, match="actuator: an \\[actuator\\] table needs max_torque, "
+                                         "scale_error or misalignment_deg"):
         load_case(_write(tmp_path, "[actuator]\n"))
 
 
