@@ -276,7 +276,9 @@ def _summary(out):
     return json.loads((Path(out) / "summary.json").read_text())
 
 
-@pytest.mark.parametrize("name", ["Shape", "NaNTorque", "Unsorted"])
+# the wrong shape in the default suite; the other two kinds (each ~20 s) with `-m slow`
+@pytest.mark.parametrize("name", ["Shape", pytest.param("NaNTorque", marks=pytest.mark.slow),
+                                  pytest.param("Unsorted", marks=pytest.mark.slow)])
 def test_every_command_reports_the_same_status(broken, short_case, tmp_path, capsys, name):
     """run (adaptive simulator), sweep, sensitivity and leaderboard (batched): one line."""
     spec = f"{broken}:{name}"

@@ -51,6 +51,7 @@ def test_the_bar_counts_values_laws_and_draws_and_leaves_the_rows_alone(short_ba
     assert shown["rows"] == quiet["rows"]
 
 
+@pytest.mark.slow  # the same bar as the test above, through the noise study's batches
 def test_the_noise_study_bar_counts_levels_laws_and_draws(short_base, capsys):
     from benchmark.noise_study import run_noise_study
 
