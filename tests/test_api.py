@@ -60,7 +60,8 @@ def test_bad_input_names_the_field():
     with pytest.raises(slewbench.InputError, match="^laws: unknown law 'no-such-law'"):
         slewbench.run("paper-1", laws="no-such-law", optimum=False)
     with pytest.raises(slewbench.InputError, match="^law_options: law 'lagrange': unknown "
-                                                   "option 'gain'; it takes no options"):
+                                                   "option 'gain'; valid options: branch "
+                                                   r"\(default 'continuous'\)$"):
         slewbench.run("paper-1", laws="lagrange", optimum=False,
                       law_options={"lagrange": {"gain": 1.0}})
     with pytest.raises(slewbench.InputError, match="^noise_arcsec: must be >= 0"):

@@ -150,6 +150,50 @@ def test_principal_branch_only_would_reverse_the_slew(paper_cases, monkeypatch):
     assert naive.status != "ok" or naive.J_M > 5 * good.J_M
 
 
+def test_branch_option_principal_readings(paper_cases, monkeypatch):
+    """The ``branch`` option (the principal-branch reading of the Figs 9-10 study).
+
+    Checked against the definitions, not against the option's code path: "principal-all"
+    equals the monkeypatched run of the test above bit for bit; "principal" keeps every
+    ``phi_{k|N}`` within 180 deg and so differs from the default on paper-2, whose remaining
+    angle passes 180 deg; on paper-1 (remaining angle below 180 deg throughout) all three agree
+    bit for bit."""
+    import solvers.laws.lagrange as lagrange_module
+    from solvers.core.attitude import relative_rotvec as principal_capable
+    from solvers.laws import LawSpec
+
+    def spec(branch):
+        return LawSpec("lagrange", "lagrange", {"branch": branch}, LagrangeLaw)
+
+    slow = paper_cases["paper-1"]
+    runs = [simulate(slow, spec(b)) for b in ("continuous", "principal", "principal-all")]
+    assert runs[0].J_M == runs[1].J_M == runs[2].J_M
+
+    case = paper_cases["paper-2"]
+    law = LagrangeLaw(case, branch="principal")
+    angles = []
+    original_update = law.update
+
+    def recording_update(t, q, w=None):
+        original_update(t, q, w)
+        angles.append(np.linalg.norm(law.target_rotvec))
+
+    law.update = recording_update
+    principal = simulate(case, law)
+    assert principal.status == "ok"
+    assert np.degrees(max(angles)) <= 180.0 + 1e-9
+    continuous = simulate(case, "lagrange")
+    assert principal.J_M > 1.5 * continuous.J_M  # it turns round at the crossing
+    everything = simulate(case, spec("principal-all"))
+    monkeypatch.setattr(lagrange_module, "relative_rotvec",
+                        lambda q_from, q_to, reference=None: principal_capable(q_from, q_to))
+    naive = simulate(case, "lagrange")
+    assert (everything.status, everything.J_M) == (naive.status, naive.J_M)
+    with pytest.raises(ValueError, match="branch must be one of 'continuous', 'principal', "
+                                         "'principal-all', got 'sideways'"):
+        LagrangeLaw(case, branch="sideways")
+
+
 def test_full_inertia_and_momentum_bias():
     rng = np.random.default_rng(11)
     A = rng.normal(size=(3, 3))

@@ -12,7 +12,9 @@ dt before the start, coasting torque-free from (q0, w0) (docs/interpretation.md)
 Branch continuity (docs/interpretation.md): ``phi_{k|N}`` is chosen at each update as the branch
 ``phi + 2 pi n u`` nearest to the previous update's value (principal at k = 0), and
 ``phi_{k|N+1}`` (the target at T + dt) as the branch nearest ``phi_{k|N}``. With the principal
-branch only, the slew reverses when the remaining angle passes 180 degrees.
+branch (the option ``branch="principal"``, a reading of the paper that the Figs 9-10 study
+runs) the guidance turns the other way round when the remaining angle passes 180 degrees; with
+``branch="principal-all"`` (``phi_{k|N+1}`` principal too) the cubic is broken at that moment.
 
 The functions :func:`lagrange_plan` and :func:`lagrange_command` are vectorised over a leading
 case axis so that a batch of cases can share one code path with the per-case law.
@@ -27,14 +29,16 @@ from ..core.dynamics import torque_for
 from ..core.polynomials import lagrange_tilde_basis
 from .base import SlewLaw
 
-__all__ = ["LagrangeLaw", "lagrange_plan", "lagrange_command"]
+__all__ = ["LagrangeLaw", "lagrange_plan", "lagrange_command", "BRANCHES"]
 
 # J_r (Eq 3) is singular at |phi| = 2 pi; guidance that needs a rotation vector this close to it
 # is reported as diverged rather than producing enormous torques.
 DIVERGENCE_ANGLE = 2 * np.pi - 0.05
+#: the values of the ``branch`` option (:class:`LagrangeLaw`)
+BRANCHES = ("continuous", "principal", "principal-all")
 
 
-def lagrange_plan(q_k, q_prev, qT, qT_next, dt, reference=None):
+def lagrange_plan(q_k, q_prev, qT, qT_next, dt, reference=None, next_from_target=True):
     """Control values of the cubic for the segment after measurement k (Eqs 28-29, 56).
 
     Parameters
@@ -47,6 +51,8 @@ def lagrange_plan(q_k, q_prev, qT, qT_next, dt, reference=None):
         Sample period (s).
     reference : array_like, shape (..., 3), optional
         ``phi_{k-1|N}`` from the previous update, for branch continuity; ``None`` at k = 0.
+    next_from_target : bool
+        True: ``phi_{k|N+1}`` is the branch nearest ``phi_{k|N}``; False: its principal value.
 
     Returns
     -------
@@ -57,7 +63,7 @@ def lagrange_plan(q_k, q_prev, qT, qT_next, dt, reference=None):
     """
     phi_minus = relative_rotvec(q_k, q_prev)
     phi_N = relative_rotvec(q_k, qT, reference)
-    phi_plus = relative_rotvec(q_k, qT_next, phi_N)
+    phi_plus = relative_rotvec(q_k, qT_next, phi_N if next_from_target else None)
     return -phi_minus / dt, phi_N, (phi_plus - phi_N) / dt  # Eqs 28-29
 
 
@@ -114,14 +120,25 @@ class LagrangeLaw(SlewLaw):
         never ``w0`` or ``wT``. The measurement at t = -dt comes from :meth:`start` (the
         simulators hand over the torque-free backward coast, measured); before it is called,
         the noise-free coast of each case (``Case.q_before``).
+    branch : {"continuous", "principal", "principal-all"}
+        How the target's rotation vectors are chosen at each update: ``"continuous"`` (the
+        default) ``phi_{k|N}`` is the branch nearest the previous update's value and
+        ``phi_{k|N+1}`` the branch nearest ``phi_{k|N}``; ``"principal"`` ``phi_{k|N}`` is the
+        principal rotation vector (angle at most 180 degrees) at every update, so the guidance
+        turns round when the remaining angle passes 180 degrees; ``"principal-all"`` both are
+        principal.
     """
 
     name = "lagrange"
     uses_rate = False
     prior_samples = 1
 
-    def __init__(self, cases):
+    def __init__(self, cases, branch="continuous"):
         super().__init__(cases)
+        if branch not in BRANCHES:
+            raise ValueError(f"branch must be one of {', '.join(map(repr, BRANCHES))}, "
+                             f"got {branch!r}")
+        self.branch = branch
         self._q_prev = None
         self._reference = None
         self._plan = None
@@ -137,8 +154,9 @@ class LagrangeLaw(SlewLaw):
         b = self.cases
         if self._q_prev is None:  # not started by a simulator: the noise-free coast
             self._q_prev = np.array([c.q_before for c in b.cases])
+        reference = self._reference if self.branch == "continuous" else None
         plan = lagrange_plan(q_measured, self._q_prev, b.qT, b.qT_next, b.sample_period,
-                             self._reference)
+                             reference, next_from_target=self.branch != "principal-all")
         angle = np.linalg.norm(plan[1], axis=-1)
         finite = np.all(np.isfinite(np.concatenate(plan, axis=-1)), axis=-1)
         singular = finite & (angle > DIVERGENCE_ANGLE)
