@@ -7,12 +7,13 @@ acceleration come from matrix exponentials (the block-triangular ``expm`` identi
 Eqs 3-4; the exponential is a plain Taylor series, checked against ``scipy.linalg.expm``), and
 the body is propagated with a fourth-order Magnus integrator of its known rate.
 
-Scope: a spherical body ``I 1`` without momentum bias. Then Euler's equations reduce to
-``I w' = M`` (the gyroscopic term ``w x I w`` vanishes), the feedforward torque of Eq 59 is
-``M = I w_hat'`` and the body rate during segment k is exactly
-``w(t_k + s) = w(t_k) + w_hat(s) - w_hat(0)``, so the only numerical steps are the Magnus
-propagation of the attitude and the Gauss-Legendre quadrature of ``|M|^2``, both converged far
-below the tolerances the tests use.
+Scope: a spherical body ``I 1`` without momentum bias (tests/lagrange_oracle_general.py is the
+oracle for any inertia, momentum bias and model; on this scope the two agree to ~1e-14, see
+tests/test_lagrange_oracle_general.py). Then Euler's equations reduce to ``I w' = M`` (the
+gyroscopic term ``w x I w`` vanishes), the feedforward torque of Eq 59 is ``M = I w_hat'``
+and the body rate during segment k is exactly ``w(t_k + s) = w(t_k) + w_hat(s) - w_hat(0)``,
+so the only numerical steps are the Magnus propagation of the attitude and the
+Gauss-Legendre quadrature of ``|M|^2``, both converged far below the tolerances the tests use.
 
 Conventions as in the project: quaternions ``[x, y, z, w]``, inertial to body, kinematics
 ``q' = 1/2 q (x) [w, 0]`` with ``w`` the body rate, i.e. ``R(t + h) = R(t) * exp(w h)`` for a

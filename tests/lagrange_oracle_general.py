@@ -3,15 +3,21 @@
 The sphere oracle (tests/lagrange_oracle.py) is exact for ``I 1`` without momentum bias only;
 this one takes any inertia matrix (full 3 x 3, principal axes not along the body axes) and
 any momentum bias, so paper case 3 (the asymmetric body of Figs 9-13) and biased bodies have
-an independent check as well. For a spherical unbiased body the two agree to ~1e-12
-(tests/test_lagrange_oracle_general.py).
+an independent check as well. On a spherical unbiased body it is the sphere oracle's special
+case: they agree to ~1e-14 in J_M once the sphere oracle's Magnus steps are converged
+(tests/test_lagrange_oracle_general.py). The sphere oracle stays: it is faster (no ODE
+solver) and its body rate is exact, so it is the cheaper check where it applies.
 
 What is independent of ``solvers/`` (nothing of it is imported):
 
 - attitudes are rotation matrices (``R`` with the body axes in inertial components as its
   columns); the rigid body is integrated as ``(R, w)``, 12 states, ``R' = R [w x]`` and
   ``I w' = M - w x (I w + h)``, with scipy's DOP853 at ``rtol`` 1e-13 over each sample period
-  (slewbench integrates quaternions, with its own right-hand sides);
+  (slewbench integrates quaternions, with its own right-hand sides). The integrator reads the
+  commanded torque, a function of time only within a segment, from a degree-24 Chebyshev
+  interpolant of the exact torque on the segment (for speed: one batched evaluation per
+  segment instead of one per stage); its error is checked in every segment at the quadrature
+  nodes and must stay below 1e-13 of the peak (observed ~2e-15);
 - the measurement at ``t = -dt`` is this module's own backward torque-free integration of the
   same equations from ``(q0, w0)`` (slewbench: ``propagate_torque_free``, or RK4 in the batch);
 - rotation vectors are ``scipy.spatial.transform.Rotation.as_rotvec`` of ``R_k^T R_j``
@@ -22,8 +28,8 @@ What is independent of ``solvers/`` (nothing of it is imported):
 - the desired rate and acceleration come from the exponential of a block-triangular matrix
   (``lagrange_oracle.desired_rate_and_acceleration``; slewbench: the right Jacobian of Eqs 3-4
   with power series near zero);
-- ``J_M`` is a Gauss-Legendre quadrature of ``|M|^2`` of the commanded torque over each
-  segment (slewbench: an extra ODE state, or the RK4 stages in the batch).
+- ``J_M`` is a 12-node Gauss-Legendre quadrature of ``|M|^2`` of the exact commanded torque
+  over each segment (slewbench: an extra ODE state, or the RK4 stages in the batch).
 
 Helpers reused from tests/lagrange_oracle.py (themselves independent of ``solvers/``): ``expm``
 via ``desired_rate_and_acceleration``, ``_hat`` and the nearest-branch rule ``_nearest_branch``.
@@ -44,8 +50,10 @@ docs/interpretation.md), not because code is shared:
 - ``J_M = int_0^T |M|^2 dt``, no 1/2 factor;
 - the case's numbers (``Case`` fields in SI units: ``w0`` in rad/s, inertia as a 3 x 3 matrix).
 
-Not covered: noise, actuator limits and errors, and a model that differs from the truth (a
-case with any of them is refused).
+A model that differs from the truth (``Case.model``) is followed as the repository defines
+it: the law's torque and target from the model, the integrated body and the measurement at
+-dt from the truth. Not covered: noise, actuator limits and errors (a case with a limit or an
+error is refused).
 """
 
 from __future__ import annotations
@@ -63,7 +71,7 @@ from lagrange_oracle import _hat, _nearest_branch, desired_rate_and_acceleration
 RTOL = 1e-13
 ATOL = 1e-15
 #: Gauss-Legendre nodes per segment for J_M (|M|^2 is analytic within a segment; 12 nodes are
-#: converged to rounding on the cases of the tests, see test_quadrature_is_converged)
+#: converged to rounding on the cases of the tests, see test_oracle_is_converged)
 GAUSS_NODES = 12
 #: The integrator reads the commanded torque (a function of time only within a segment) from
 #: a Chebyshev interpolant of this degree on the segment, built from the exact torque at the
@@ -148,6 +156,13 @@ def _torque(s, coef, inertia, bias):
             + np.cross(w_hat, np.einsum("ij,...j->...i", inertia, w_hat) + bias))
 
 
+def _body(case):
+    inertia = np.asarray(case.inertia, dtype=float)
+    if inertia.shape != (3, 3):
+        inertia = np.diag(inertia)
+    return inertia, np.asarray(case.momentum_bias, dtype=float)
+
+
 def lagrange_run(case, torque_fractions=(), gauss_nodes=GAUSS_NODES, rtol=RTOL, atol=ATOL):
     """The Lagrange law on ``case``, noise-free, computed without ``solvers/``.
 
@@ -155,7 +170,10 @@ def lagrange_run(case, torque_fractions=(), gauss_nodes=GAUSS_NODES, rtol=RTOL, 
     ----------
     case : solvers.core.case.Case
         Only its numbers are read: inertia (3 x 3), momentum bias, duration, sample period,
-        q0, w0 (rad/s), qT and qT_next. A case with an actuator limit or error or a model is
+        q0, w0 (rad/s), qT and qT_next. With a model (``case.model``: what the law believes)
+        the law's torque uses the model's inertia and bias and its target the model's
+        (qT, qT_next), while the body integrated (and the coast to -dt) is the case's own, as
+        in solvers/core/case.py, *Truth and model*. A case with an actuator limit or error is
         refused.
     torque_fractions : sequence of float
         Points ``s / dt`` in [0, 1] of every segment at which to report the commanded torque.
@@ -168,18 +186,18 @@ def lagrange_run(case, torque_fractions=(), gauss_nodes=GAUSS_NODES, rtol=RTOL, 
     -------
     OracleRun
     """
-    for field in ("actuator", "actuator_error", "model"):
+    for field in ("actuator", "actuator_error"):
         if getattr(case, field, None) is not None:
             raise ValueError(f"the oracle does not model a case's {field}")
-    inertia = np.asarray(case.inertia, dtype=float)
-    if inertia.shape != (3, 3):
-        inertia = np.diag(inertia)
+    # the truth (integrated) and what the law believes (its torque and its target datum)
+    belief = case.model if getattr(case, "model", None) is not None else case
+    inertia, bias = _body(case)
+    law_inertia, law_bias = _body(belief)
     inertia_inv = np.linalg.inv(inertia)
-    bias = np.asarray(case.momentum_bias, dtype=float)
     T, dt = float(case.duration), float(case.sample_period)
     n = int(round(T / dt))
-    R_T = Rotation.from_quat(case.qT).as_matrix()
-    R_T_next = Rotation.from_quat(case.qT_next).as_matrix()
+    R_T = Rotation.from_quat(belief.qT).as_matrix()
+    R_T_next = Rotation.from_quat(belief.qT_next).as_matrix()
     R = Rotation.from_quat(case.q0).as_matrix()
     w = np.asarray(case.w0, dtype=float).copy()
     R_prev, _ = coast_torque_free(R, w, inertia, bias, -dt, rtol, atol)
@@ -203,7 +221,7 @@ def lagrange_run(case, torque_fractions=(), gauss_nodes=GAUSS_NODES, rtol=RTOL, 
         # integrator reads (degree CHEB_DEGREE; its error is checked at the quadrature nodes)
         s_all = np.concatenate([0.5 * dt * (gauss_x + 1.0), fractions * dt,
                                 0.5 * dt * (_CHEB_X + 1.0)])
-        M_all = _torque(s_all, coef, inertia, bias)
+        M_all = _torque(s_all, coef, law_inertia, law_bias)
         M_gauss = M_all[:gauss_nodes]
         torque[k] = M_all[gauss_nodes:gauss_nodes + fractions.size]
         cost += 0.5 * dt * float(gauss_w @ np.sum(M_gauss**2, axis=1))

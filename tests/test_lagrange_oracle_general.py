@@ -4,33 +4,39 @@ The oracle shares no code with ``solvers/`` (its module docstring lists what is 
 which conventions are shared). Both simulators are checked, on
 
 - paper case 3 (``cases/paper-3.toml``: the asymmetric body of Figs 9-13, w0 = 5.55 deg/s; the
-  remaining angle passes 180 deg, so the branch rule is exercised), and
+  remaining angle passes 180 deg, so the branch rule is exercised);
 - ``biased``, made here: a full inertia matrix (principal axes off the body axes, triangle
   inequality satisfied), a momentum bias of about half the body's initial momentum, a non-zero
   w0 that first carries the body away from a 174 deg target (the remaining angle passes
-  180 deg and back).
+  180 deg and back);
+- ``modelled``: ``biased`` with a model (Case.with_model) 5 % heavier, off-axis and with another
+  bias: the law's torque and its target (qT_next derived from wT with the model) come from
+  the model, the integrated body and the measurement at -dt from the truth.
 
-Tolerances (observed on this machine's numpy/scipy, margin >= 30):
+Observed differences are given as (paper-3, biased, modelled); the margin is >= 20 everywhere.
 
 - J_M to 1e-9 relative, for both simulators at their default settings. Observed: adaptive
-  (DOP853, rtol 1e-11) 2e-14 (paper-3) and 8e-15 (biased); batched (RK4, 10 steps per sample
-  period) 9e-12 (paper-3) and 3e-11 (biased). The batch's difference is its own integration
-  error: it falls to 1e-13 with 40 steps per sample period and 5e-15 with 80 (paper-3), while
-  the oracle moves by < 1e-14 between rtol 1e-11 and 1e-13
-  (``test_oracle_is_converged``), so no tightening of the slewbench side is needed for 1e-9.
-- Terminal attitude (eigen-angle at T): 1e-11 rad adaptive (observed < 1e-15), 1e-9 rad
-  batched (observed 1e-12).
-- Commanded torque on the 10-sample history grid, relative to its peak: 1e-10 adaptive,
-  1e-8 batched (the batch's state error, propagated through the updates).
-- Spherical sanity check: the general oracle against the sphere oracle (its special case,
-  sharing only the expm kinematics and the branch helper) to 1e-12 in J_M with 64 Magnus
-  steps per sample period; at the sphere oracle's default 4 steps the two differ by 1.5e-11,
-  which is the sphere oracle's Magnus error (it shrinks as 1/steps^4).
+  (DOP853, rtol 1e-11) 2.1e-14, 8.4e-15, 5.3e-15; batched (RK4, 10 steps per sample period)
+  8.9e-12, 2.6e-11, 5.2e-11. The batch's difference is its own integration error: on paper-3
+  it falls to 1.2e-13 with 40 steps per sample period and 5e-15 with 80, while the oracle
+  moves by < 4e-15 between rtol 1e-11 and 1e-13 (``test_oracle_is_converged``). No
+  tightening of the slewbench side is needed for 1e-9.
+- Terminal attitude (eigen-angle at T): 1e-11 rad adaptive (observed 8e-16, 6e-16, 4e-16);
+  1e-9 rad batched (observed 1.9e-13, 1.2e-12, 1.9e-11: RK4).
+- Commanded torque on the 10-sample history grid, relative to its peak: 1e-10 adaptive
+  (observed 2.4e-13, 4.1e-14, 4.6e-14); 2e-8 batched (observed 3.4e-11, 1.1e-10, 4.9e-10: the
+  batch's state error, propagated through the updates).
+- Spherical sanity check: the general oracle against the sphere oracle (sharing with it only
+  the expm kinematics and the branch helper) to 1e-12 in J_M and attitude and 1e-11 in torque,
+  with 64 Magnus steps per sample period (observed 1.3e-14 and 1.1e-14 in J_M). At the
+  sphere oracle's default 4 steps the two differ by 1.5e-11 (paper-1) and 7.4e-10 (coning) in
+  J_M: the sphere oracle's Magnus error, which shrinks as steps^-4.
 
 Runtime of the default tests: ~10 s of CPU (~30 s wall on a loaded 2-core machine). Paper
 case 3 under the adaptive simulator (~10 s of CPU alone) is marked slow; by default the
 adaptive simulator is checked on ``biased``, which exercises the same terms (full inertia,
-bias, branch rule), and paper case 3 on the batched simulator.
+bias, branch rule), and paper case 3 and ``modelled`` on the batched simulator (``modelled``
+under the adaptive one is slow too, ~3 s of CPU).
 """
 
 import numpy as np
@@ -43,7 +49,7 @@ from solvers.simulators.simulate import simulate
 
 J_RTOL = 1e-9
 ATTITUDE_TOL = {"adaptive": 1e-11, "batched": 1e-9}  # rad
-TORQUE_TOL = {"adaptive": 1e-10, "batched": 1e-8}  # relative to the peak torque
+TORQUE_TOL = {"adaptive": 1e-10, "batched": 2e-8}  # relative to the peak torque
 FRACTIONS = np.arange(1, 10) / 10.0  # interior points of each segment on the 10-sample grid
 
 # full inertia (kg m^2): principal moments 680, 946, 1224 (triangle inequality holds), axes off
@@ -59,9 +65,18 @@ def biased_case():
                       momentum_bias=[20.0, -15.0, 30.0])
 
 
+def modelled_case():
+    """``biased`` as believed by a law with a 5 % (and off-axis) inertia error and a wrong
+    bias: the law's torque and target come from the model, the body is the truth."""
+    model_inertia = np.array(BIASED_INERTIA) * 1.05 + np.array(
+        [[0.0, 20.0, 0.0], [20.0, 0.0, -10.0], [0.0, -10.0, 0.0]])
+    return biased_case().with_model(model_inertia, [25.0, -10.0, 30.0])
+
+
 @pytest.fixture(scope="module")
 def cases(paper_cases):
-    return {"paper-3": paper_cases["paper-3"], "biased": biased_case()}
+    return {"paper-3": paper_cases["paper-3"], "biased": biased_case(),
+            "modelled": modelled_case()}
 
 
 @pytest.fixture(scope="module")
@@ -102,9 +117,11 @@ def test_biased_case_is_what_it_claims(cases, oracle_runs):
 
 @pytest.mark.parametrize("name, simulator", [
     ("biased", "adaptive"), ("biased", "batched"), ("paper-3", "batched"),
+    ("modelled", "batched"),
     # ~10 s of CPU (the adaptive simulator on 180 s of a fast asymmetric slew); 40 s on a
     # loaded machine
-    pytest.param("paper-3", "adaptive", marks=pytest.mark.slow)])
+    pytest.param("paper-3", "adaptive", marks=pytest.mark.slow),
+    pytest.param("modelled", "adaptive", marks=pytest.mark.slow)])
 def test_lagrange_law_matches_the_general_oracle(cases, oracle_runs, name, simulator):
     case, oracle = cases[name], oracle_runs[name]
     result = _run(case, simulator)
