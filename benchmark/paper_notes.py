@@ -1,8 +1,7 @@
 """The one source of the paper's errata, the interpretation choices and the verified equations.
 
-``README.md``, ``docs/errata.md``, ``docs/interpretation.md``, ``docs/verified-equations.md``
-and the ``REPORT.md`` written by ``slewbench reproduce`` all render these lists; nothing is
-copied by hand. In the Markdown files the rendered text sits between the markers
+``docs/errata.md``, ``docs/interpretation.md``, ``docs/verified-equations.md`` and the
+``REPORT.md`` written by ``slewbench reproduce`` render these lists; nothing is copied by hand. In the Markdown files the rendered text sits between the markers
 ``<!-- BEGIN generated:NAME -->`` and ``<!-- END generated:NAME -->``;
 ``python -m benchmark.paper_notes`` rewrites those blocks and
 ``python -m benchmark.paper_notes --check`` (and ``tests/test_docs.py``) fails when a block differs

@@ -1,4 +1,5 @@
-"""The Python interface (``import slewbench``): README's example runs as printed, and the API
+"""The Python interface (``import slewbench``): the example of docs/commands.md runs as printed,
+and the API
 returns what the command line computes.
 
 Reference values: J_M of the lagrange law on paper-1 from ``slewbench run`` through
@@ -21,8 +22,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _readme_example():
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Python"):]
+    text = (ROOT / "docs" / "commands.md").read_text()
+    section = text[text.index("\n## Python\n"):]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
@@ -32,7 +33,7 @@ def test_readme_example_runs_exactly_as_printed(tmp_path, monkeypatch):
     assert len(code.strip().splitlines()) == 5
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(code, "README.md", "exec"), {})
+        exec(compile(code, "docs/commands.md", "exec"), {})
     printed = out.getvalue()
     assert "| paper-1 | lagrange | ok |" in printed and "| paper-1 | optimum | certified |" in printed
     last = printed.strip().splitlines()[-1].split()

@@ -10,7 +10,7 @@
 * Every helper of the guide's stability table exists with the stated signature, and the
   worked example and the plug-in use no other helper of slewbench.
 * The fixed-qT regulator the README used to show does not reach paper case 1 (the reaching
-  check can fail), and the README's skeleton is the guide's law.
+  check can fail), and the skeleton of docs/laws.md ("Add your own law") is the guide's law.
 
 Tolerances (measured values in docs/authors-guide.md, section 10):
 
@@ -258,7 +258,7 @@ def test_the_example_laws_use_only_promised_helpers():
 
 
 # ---------------------------------------------------------------------------------------------
-# the wrong pattern fails, and the README shows the right one
+# the wrong pattern fails, and docs/laws.md shows the right one
 # ---------------------------------------------------------------------------------------------
 class FixedTargetPD(SlewLaw):
     """The pattern README.md showed before the guide: regulate to the fixed qT, rate error
@@ -300,12 +300,12 @@ def test_a_fixed_target_regulator_misses_paper_1(guide):
 
 
 def test_the_readme_skeleton_is_the_guide_law(guide):
-    section = _section((ROOT / "README.md").read_text(), "## Add your own law")
-    assert "docs/authors-guide.md" in section
+    section = _section((ROOT / "docs" / "laws.md").read_text(), "## Add your own law")
+    assert "](authors-guide.md)" in section  # the short version links the guide
     (code,) = [c for c in re.findall(r"```python\n(.*?)```", section, re.S)
                if "class " in c]
     namespace = {}
-    exec(compile(code, "README.md", "exec"), namespace)
+    exec(compile(code, "docs/laws.md", "exec"), namespace)
     skeleton = next(v for v in namespace.values()
                     if isinstance(v, type) and issubclass(v, SlewLaw) and v is not SlewLaw)
     from solvers.laws import get_law

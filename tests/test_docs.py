@@ -1,9 +1,12 @@
 """Documentation stands on its own and cannot drift from its one source (benchmark/paper_notes.py).
 
-* The generated blocks of README.md and docs/*.md equal what paper_notes renders.
+* The generated blocks of README.md and docs/*.md equal what paper_notes renders, and each
+  rendered list is shown on exactly one page (README: the results table; docs/: the errata,
+  interpretation and verified-equation tables).
 * The committed results/paper/REPORT.md shows the same errata and interpretation text.
 * Every test named as the check of an erratum or of a verified equation exists.
-* No documentation or file of this part of the repository cites a document outside it.
+* No documentation or file of this part of the repository cites a document outside it
+  (every link is checked by tests/test_links.py).
 """
 
 import re
@@ -20,13 +23,27 @@ def test_generated_blocks_are_current():
     assert paper_notes.check_files(ROOT) == []
 
 
-def test_readme_sections_equal_the_rendered_lists():
-    readme = (ROOT / "README.md").read_text()
-    for name in ("errata", "interpretations"):
-        block = re.search(rf"<!-- BEGIN generated:{name} -->\n(.*?)<!-- END generated:{name} -->",
-                          readme, re.S)
-        assert block is not None, name
-        assert block.group(1) == paper_notes.render(name) + "\n"
+#: where each rendered list is shown: README's results table, the docs pages' tables
+SHOWN_IN = {"results": "README.md", "errata": "docs/errata.md",
+            "interpretations": "docs/interpretation.md", "verified": "docs/verified-equations.md"}
+
+
+@pytest.mark.parametrize("name,rel", sorted(SHOWN_IN.items()))
+def test_sections_equal_the_rendered_lists(name, rel):
+    text = (ROOT / rel).read_text()
+    blocks = re.findall(rf"<!-- BEGIN generated:{name} -->\n(.*?)<!-- END generated:{name} -->",
+                        text, re.S)
+    assert blocks == [paper_notes.render(name) + "\n"], (rel, name)
+    assert rel in paper_notes.GENERATED_FILES  # so `python -m benchmark.paper_notes` refreshes it
+
+
+def test_each_list_is_shown_once_in_the_documentation():
+    """One definition of each thing: a rendered list lives on one page, the others link to it."""
+    pages = [ROOT / "README.md", *(ROOT / "docs").glob("*.md")]
+    for name, rel in SHOWN_IN.items():
+        holders = [p.relative_to(ROOT).as_posix() for p in pages
+                   if f"<!-- BEGIN generated:{name} -->" in p.read_text()]
+        assert holders == [rel], (name, holders)
 
 
 def test_committed_report_shows_the_same_lists():
@@ -49,12 +66,15 @@ def test_named_checks_exist(path, name):
 
 
 def test_docs_cite_nothing_outside_the_repository():
-    files = [*(ROOT / "docs").glob("*.md"), ROOT / "README.md",
-             ROOT / "results" / "paper" / "REPORT.md", ROOT / "cases" / "spherical-rest.toml",
+    files = [*(ROOT / "docs").glob("*.md"), ROOT / "README.md", *(ROOT / "results").rglob("*.md"),
+             ROOT / "cases" / "spherical-rest.toml",
              *(ROOT / "slewbench").glob("*.py"), ROOT / "benchmark" / "reproduce.py",
-             ROOT / "benchmark" / "figures.py", ROOT / "benchmark" / "paper_notes.py"]
+             ROOT / "benchmark" / "figures.py", ROOT / "benchmark" / "paper_notes.py",
+             *(ROOT / "tests").glob("*.py")]
     for path in files:
-        assert "NO" "TES" not in path.read_text(), path  # split: grep for citations stays clean
+        text = path.read_text()
+        # split: a grep for such citations finds none in this file either
+        assert "NO" "TES" not in text and "../" "shared" not in text, path
     for path in (ROOT / "docs").glob("*.md"):
         for target in re.findall(r"\]\(([^)#]+)\)", path.read_text()):
             if not target.startswith("http"):

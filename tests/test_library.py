@@ -292,6 +292,7 @@ def test_check_command_reports_a_changed_case_file(tmp_path, capsys):
     assert capsys.readouterr().err.startswith("differs: lib-agile-01.toml: committed (missing)")
 
 
-def test_readme_cites_the_committed_table():
+def test_docs_cite_the_committed_table():
+    """docs/library.md's citation ("How to cite it") names the committed table's hash."""
     digest = hashlib.sha256((LIBRARY_DIR / "reference.csv").read_bytes()).hexdigest()
-    assert f"sha256 {digest}" in (ROOT / "README.md").read_text()
+    assert f"sha256 {digest}" in (ROOT / "docs" / "library.md").read_text()
