@@ -1,6 +1,7 @@
 """Every link and image of the documentation resolves inside the repository.
 
-Checked files: ``README.md``, ``docs/*.md`` and every ``results/**/*.md``. For each inline link
+Checked files: ``README.md``, ``docs/*.md`` and every ``results/**/*.md`` and
+``examples/**/*.md``. For each inline link
 ``[text](target)`` and image ``![alt](target)`` outside code (fenced blocks and inline code
 spans are skipped):
 
@@ -111,7 +112,7 @@ def broken_links(path: Path, root: Path) -> list[str]:
 
 def documentation_files(root: Path = ROOT) -> list[Path]:
     return [root / "README.md", *sorted((root / "docs").glob("*.md")),
-            *sorted((root / "results").rglob("*.md"))]
+            *sorted((root / "results").rglob("*.md")), *sorted((root / "examples").rglob("*.md"))]
 
 
 # ---------------------------------------------------------------------------------------------
