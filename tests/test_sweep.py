@@ -357,7 +357,7 @@ def test_a_second_sweep_on_the_same_directory_is_refused(small_spec, tmp_path):
 
 
 def test_command_prints_outcome_and_paths_to_stdout(small_spec, tmp_path, capsys):
-    """As `slewbench run` and README: results and file paths on stdout, progress on stderr."""
+    """As `slewbench run` and docs/errors.md: results and file paths on stdout, progress on stderr."""
     out = tmp_path / "cmd"
     assert main(["sweep", str(small_spec), "--out", str(out), "--workers", "1",
                  "--no-progress"]) == 0
