@@ -22,8 +22,8 @@ import numpy as np
 from solvers import __version__
 from solvers.core.jsonsafe import json_safe
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "write_json", "write_csv", "provenance",
-           "json_safe"]
+__all__ = ["REPO_ROOT", "atomic_write_text", "atomic_write_bytes", "write_json", "write_csv",
+           "provenance", "json_safe"]
 
 
 @lru_cache(maxsize=1)
@@ -80,9 +80,13 @@ def _fmt(value):
     return value
 
 
+#: The repository root: the directory holding ``benchmark/``, ``solvers/`` and ``cases/``.
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
 @lru_cache(maxsize=1)
 def _git_commit() -> str:
-    root = Path(__file__).resolve().parent.parent
+    root = REPO_ROOT
     try:
         out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
                              text=True, timeout=10)

@@ -47,7 +47,7 @@ def load_case(case=None, **parameters):
     -------
     Case
     """
-    from benchmark.casefile import case_from_dict, load_case as _load, resolve_case
+    from benchmark.cases.casefile import case_from_dict, load_case as _load, resolve_case
     from solvers.core.case import Case
 
     if case is None:
@@ -84,13 +84,13 @@ class Result:
 
     def table(self):
         """One dict per case and law (and optimum): the rows ``slewbench run`` prints."""
-        from benchmark.tables import summary_rows
+        from benchmark.report.tables import summary_rows
 
         return summary_rows(self.summary)
 
     def table_markdown(self):
         """The result table as Markdown (as in ``results/paper/table.md``)."""
-        from benchmark.tables import format_markdown
+        from benchmark.report.tables import format_markdown
 
         return format_markdown(self.summary)
 
@@ -165,7 +165,7 @@ def run(cases, laws="lagrange,osculating", optimum=True, max_solve_seconds=None,
     from argparse import Namespace
     from pathlib import Path
 
-    from benchmark.cli_options import run_options
+    from benchmark.cli.options import run_options
     from benchmark.io import json_safe, provenance
     from benchmark.run import run_case
 
@@ -206,7 +206,7 @@ def plot(result, case=None, laws=None, path=None):
         Three panels against t (s): ``|M|`` (N m), the eigen-angle between q(t) and qT (deg)
         and ``|w(t) - wT|`` (deg/s, body axes).
     """
-    from benchmark.figures import history_figure
+    from benchmark.report.figures import history_figure
 
     names = None if laws is None else [_law_name(law) for law in laws]
     fig = history_figure(result.outcome(case), names)

@@ -12,7 +12,7 @@ PAPER_CASE_NAMES = ("paper-1", "paper-2", "paper-3")
 
 def load_paper_cases():
     """The paper's three examples, from their one definition: ``cases/paper-{1,2,3}.toml``."""
-    from benchmark.casefile import load_case
+    from benchmark.cases.casefile import load_case
 
     return {name: load_case(ROOT / "cases" / f"{name}.toml") for name in PAPER_CASE_NAMES}
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from benchmark.casefile import dump_case, load_case
+from benchmark.cases.casefile import dump_case, load_case
 from benchmark.errors import InputError
 from solvers.core.actuator import ActuatorLimit, saturate_torque
 from solvers.core.case import Case, CaseBatch, CaseError

@@ -40,7 +40,7 @@ import numpy as np
 import pytest
 
 import slewbench
-from benchmark.library import LIBRARY_DIR
+from benchmark.cases.library import LIBRARY_DIR
 from solvers.core.attitude import relative_rotvec
 from solvers.core.case import CaseBatch
 from solvers.core.dynamics import torque_for

@@ -2,7 +2,7 @@
 
 Reference values come from :func:`solvers.simulators.simulate.simulate` (adaptive DOP853, rtol 1e-11) and,
 for the optimum, from the analytic anchor J* = 12 I^2 Phi^2 / T^3 (analytic). Correctness
-only: timing lives in ``benchmark/perf.py``.
+only: timing lives in ``benchmark/perf/``.
 """
 
 import json
@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from benchmark.random_cases import random_cases
+from benchmark.cases.random_cases import random_cases
 from solvers.core.attitude import eigen_angle, quat_from_rotvec, rotation_matrix
 from solvers.simulators.batch import simulate_batch
 from solvers.core.case import Case
@@ -128,7 +128,7 @@ def test_opti_baseline_gives_the_same_optimum_on_the_analytic_sphere():
     """Spherical rest-to-rest slew: J* = 12 I^2 Phi^2 / T^3 (analytic), and the
     Opti baseline returns the same J* as the built-once NLP."""
     from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
-    from benchmark.optimum_baseline import solve_optimum_baseline
+    from benchmark.perf.optimum_baseline import solve_optimum_baseline
 
     I, phi, T = 1000.0, np.radians(100.0), 60.0
     qT = quat_from_rotvec(np.array([1.0, 2.0, 2.0]) / 3.0 * phi)

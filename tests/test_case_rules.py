@@ -14,12 +14,12 @@ import pickle
 import numpy as np
 import pytest
 
-from benchmark import random_cases as random_module
-from benchmark.casefile import load_case, resolve_case
+from benchmark.cases import random_cases as random_module
+from benchmark.cases.casefile import load_case, resolve_case
 from benchmark.cli import main
 from benchmark.errors import InputError
-from benchmark.sensitivity import vary_case
-from benchmark.sweep_spec import spec_from_dict
+from benchmark.studies.sensitivity import vary_case
+from benchmark.sweep.spec import spec_from_dict
 from solvers.core.case import (Case, CaseError, asymmetric_inertia, canonical_unit_quaternion,
                           satisfies_triangle_inequality)
 
@@ -186,7 +186,7 @@ def test_hash_is_the_same_built_in_code_or_read_from_a_file(tmp_path, base):
     raw = np.array([0.1, -0.2, 0.3, 0.9]) / np.sqrt(0.95)
     built = base.with_changes(qT=raw)
     assert np.array_equal(built.qT, canonical_unit_quaternion(raw))
-    from benchmark.casefile import dump_case
+    from benchmark.cases.casefile import dump_case
 
     path = tmp_path / "x.toml"
     path.write_text(dump_case(built.with_changes(name="x")))

@@ -1,4 +1,4 @@
-"""Case files (benchmark.casefile), InputError, and the random-case generator.
+"""Case files (benchmark.cases.casefile), InputError, and the random-case generator.
 
 Every validation test writes a small TOML file to ``tmp_path`` and checks the ``InputError``'s
 path, dotted field and a message fragment. No file under ``cases/`` is read or written here.
@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmark import casefile
-from benchmark.casefile import (
+from benchmark.cases import casefile
+from benchmark.cases.casefile import (
     builtin_case_names,
     canonical_unit_quaternion,
     case_from_dict,
@@ -24,7 +24,7 @@ from benchmark.casefile import (
     resolve_case,
 )
 from benchmark.errors import InputError
-from benchmark.random_cases import random_case, random_cases
+from benchmark.cases.random_cases import random_case, random_cases
 from solvers.core.attitude import eigen_angle, quat_normalize
 from solvers.core.case import Case
 
@@ -563,7 +563,7 @@ def test_generator_rejects_bad_arguments(kwargs):
 
 
 # ------------------------------------------------------------------------------ command line
-_HAS_CLI = (REPO / "benchmark" / "cli.py").exists()
+_HAS_CLI = (REPO / "benchmark" / "cli" / "__init__.py").exists()
 
 
 def _run_cli(tmp_path, *args):
@@ -576,7 +576,7 @@ def _run_cli(tmp_path, *args):
     )
 
 
-@pytest.mark.skipif(not _HAS_CLI, reason="benchmark/cli.py not written yet")
+@pytest.mark.skipif(not _HAS_CLI, reason="benchmark/cli/ not written yet")
 @pytest.mark.parametrize("old, new, field", [
     ("q0 = [0.0, 0.0, 1.0, 0.0]", "q0 = [0.0, 0.0, 0.52, 0.0]", "slew.q0"),
     ("qT = ", "qt = ", "slew.qt"),
@@ -591,7 +591,7 @@ def test_cli_reports_bad_case_file_with_status_2(tmp_path, old, new, field):
     assert "Traceback" not in proc.stderr
 
 
-@pytest.mark.skipif(not _HAS_CLI, reason="benchmark/cli.py not written yet")
+@pytest.mark.skipif(not _HAS_CLI, reason="benchmark/cli/ not written yet")
 def test_cli_reports_malformed_toml_with_status_2(tmp_path):
     path = write(tmp_path, edit(GOOD_WT, "duration = 180.0", "duration = = 180.0"), "bad.toml")
     proc = _run_cli(tmp_path, path)
@@ -600,7 +600,7 @@ def test_cli_reports_malformed_toml_with_status_2(tmp_path):
     assert "Traceback" not in proc.stderr
 
 
-@pytest.mark.skipif(not _HAS_CLI, reason="benchmark/cli.py not written yet")
+@pytest.mark.skipif(not _HAS_CLI, reason="benchmark/cli/ not written yet")
 def test_cli_reports_unknown_case_name_with_status_2(tmp_path):
     proc = _run_cli(tmp_path, "no-such-case-xyz")
     assert proc.returncode == 2, proc.stderr
@@ -611,7 +611,7 @@ def test_cli_reports_unknown_case_name_with_status_2(tmp_path):
 def test_momentum_bias_far_too_large_for_the_inertia(tmp_path):
     """A 1e3 N m s bias on a 2 kg m^2 body (|h|/I = 500 rad/s) would stall the torque-free
     coasts; it is rejected with the field named."""
-    from benchmark.casefile import load_case
+    from benchmark.cases.casefile import load_case
     from benchmark.errors import InputError
 
     text = (REPO / "cases" / "spherical-rest.toml").read_text().replace(

@@ -21,7 +21,7 @@ from scipy.interpolate import CubicSpline
 
 pytest.importorskip("cvxpy")
 
-from benchmark.casefile import load_case, resolve_case  # noqa: E402
+from benchmark.cases.casefile import load_case, resolve_case  # noqa: E402
 from solvers.core.attitude import (  # noqa: E402
     eigen_angle, quat_from_rotvec, quat_multiply, rotvec_rate_from_rate,
 )

@@ -1,4 +1,4 @@
-"""Documentation stands on its own and cannot drift from its one source (benchmark/paper_notes.py).
+"""Documentation stands on its own and cannot drift from its one source (benchmark/report/paper_notes.py).
 
 * The generated blocks of README.md and docs/*.md equal what paper_notes renders.
 * The committed results/paper/REPORT.md shows the same errata and interpretation text.
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmark import paper_notes
+from benchmark.report import paper_notes
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -51,8 +51,8 @@ def test_named_checks_exist(path, name):
 def test_docs_cite_nothing_outside_the_repository():
     files = [*(ROOT / "docs").glob("*.md"), ROOT / "README.md",
              ROOT / "results" / "paper" / "REPORT.md", ROOT / "cases" / "spherical-rest.toml",
-             *(ROOT / "slewbench").glob("*.py"), ROOT / "benchmark" / "reproduce.py",
-             ROOT / "benchmark" / "figures.py", ROOT / "benchmark" / "paper_notes.py"]
+             *(ROOT / "slewbench").glob("*.py"), ROOT / "benchmark" / "studies" / "reproduce.py",
+             *(ROOT / "benchmark" / "report").rglob("*.py")]
     for path in files:
         assert "NO" "TES" not in path.read_text(), path  # split: grep for citations stays clean
     for path in (ROOT / "docs").glob("*.md"):

@@ -8,7 +8,7 @@ Jr(T) = integral of |w'| = 3 Phi / T. The osculating law follows this cubic exac
 
 import pytest
 
-from benchmark.casefile import load_case, resolve_case
+from benchmark.cases.casefile import load_case, resolve_case
 from solvers.simulators.simulate import simulate
 
 

@@ -22,7 +22,7 @@ import pytest
 
 import slewbench
 from benchmark.cli import main
-from benchmark.library import LIBRARY_DIR
+from benchmark.cases.library import LIBRARY_DIR
 from solvers.core.case import CaseBatch
 from solvers.laws import LawSpecError, SlewLaw, resolve_law, resolve_laws
 from solvers.simulators.batch import simulate_batch
@@ -638,7 +638,7 @@ def test_a_broken_plugin_is_skipped_with_one_warning_unless_named(tmp_path, monk
 
 def test_the_leaderboard_default_laws_skip_a_broken_plugin(tmp_path, monkeypatch, capsys):
     _install_broken_plugin(tmp_path, monkeypatch)
-    import benchmark.leaderboard as leaderboard
+    import benchmark.studies.leaderboard as leaderboard
 
     seen = {}
 

@@ -16,7 +16,7 @@ import pytest
 
 import solvers.laws as laws_module
 from benchmark.cli import main
-from benchmark.library import LIBRARY_DIR, load_library
+from benchmark.cases.library import LIBRARY_DIR, load_library
 from solvers.core.gap import cost_floor, relative_gap
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -115,7 +115,7 @@ def test_no_adversary_outranks_a_law_that_completes(tmp_path, capsys):
 
 
 def test_ranking_is_completion_then_median_gap():
-    from benchmark.leaderboard import _rank_key
+    from benchmark.studies.leaderboard import _rank_key
 
     def g(law, completion, median):
         return {"law": law, "completion": completion, "gap": {"median": median}}

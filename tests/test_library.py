@@ -1,7 +1,7 @@
 """slewbench library v1 (cases/library): frozen files, verified table, certified optima.
 
 The generator must reproduce every value of the committed case files (no solve; strings and
-integers exactly, floats to benchmark.library.CHECK_RTOL, since their last digits depend on the
+integers exactly, floats to benchmark.cases.library.CHECK_RTOL, since their last digits depend on the
 numpy/scipy build); the table must hold what the files hash to; the analytic cases' J* must
 equal the closed form 12 I^2 Phi^2 / T^3 (source: analytic, docs/analytic-optima.md), computed
 here from the case files alone; a seeded handful of the other cases is solved again and must
@@ -24,8 +24,8 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 import numpy as np
 import pytest
 
-from benchmark.casefile import load_case
-from benchmark.library import (CATEGORIES, LIBRARY_DIR, REFERENCE_COLUMNS, case_files,
+from benchmark.cases.casefile import load_case
+from benchmark.cases.library import (CATEGORIES, LIBRARY_DIR, REFERENCE_COLUMNS, case_files,
                                check_library, load_library, optimum_winding, reference_options)
 from solvers.core.attitude import quat_conjugate, quat_from_rotvec, quat_multiply, rotvec_from_quat
 from solvers.core.case import Case
@@ -76,7 +76,7 @@ def _ulps(x, n):
 def test_check_passes_last_digit_changes(tmp_path, capsys):
     """A build that rounds differently: the last digits of qT, w0 and the bias of committed
     files moved by a few ulps (of the field's largest component) must not count as a change."""
-    from benchmark.library import main
+    from benchmark.cases.library import main
 
     lib = _copy_case_files(tmp_path)
     victim = lib / "lib-momentum-bias-08.toml"
@@ -102,7 +102,7 @@ def test_check_reports_a_value_moved_beyond_the_tolerance(tmp_path, capsys):
     """A planted change of 1e-9 relative in one quaternion component (far beyond the
     tolerance, far below anything a print would show) is reported with its file and field,
     one line, and the command fails."""
-    from benchmark.library import CHECK_RTOL, main
+    from benchmark.cases.library import CHECK_RTOL, main
 
     assert CHECK_RTOL <= 1e-11  # the planted change below is beyond it
     lib = _copy_case_files(tmp_path)
@@ -127,7 +127,7 @@ def test_check_reports_a_value_moved_beyond_the_tolerance(tmp_path, capsys):
 def test_compare_case_files_field_by_field():
     """Strings, integers and types exactly; floats against their field's magnitude; a key on
     one side only is reported; exact zeros stay exact."""
-    from benchmark.library import MISSING, compare_case_files
+    from benchmark.cases.library import MISSING, compare_case_files
 
     base = {"name": "a", "body": {"inertia": [1000.0, 2000.0, 3000.0], "momentum_bias":
                                   [0.0, 0.0, 0.0]},
@@ -277,7 +277,7 @@ def test_every_case_resolves_to_the_table(name):
 
 
 def test_check_command_reports_a_changed_case_file(tmp_path, capsys):
-    from benchmark.library import main
+    from benchmark.cases.library import main
 
     assert main(["check"]) == 0
     assert "64 of 64 case files reproduced" in capsys.readouterr().out

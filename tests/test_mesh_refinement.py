@@ -2,7 +2,7 @@
 
 import pytest
 
-from benchmark.casefile import load_case, resolve_case
+from benchmark.cases.casefile import load_case, resolve_case
 from solvers.optimal_control.optimum import OptimumOptions, mesh_error_estimate, solve_optimum
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from benchmark.casefile import load_case
+from benchmark.cases.casefile import load_case
 from solvers.core.case import Case
 from solvers.optimal_control.min_time import (MinTimeOptions, eigen_axis_time,
                                               solve_min_time)
@@ -135,7 +135,7 @@ def test_bilimoria_wie_published_minimum_time(bilimoria_wie_run):
 
 
 def test_run_records_the_minimum_time_and_tables_show_it(bilimoria_wie_run):
-    from benchmark.tables import format_text, summary_rows
+    from benchmark.report.tables import format_text, summary_rows
 
     case, summary = bilimoria_wie_run
     entry = summary["cases"][0]
@@ -167,7 +167,7 @@ def test_solver_failure_is_a_result():
 
 
 def test_run_table_shows_the_minimum_time_and_duration_over_it():
-    from benchmark.tables import format_markdown, format_text
+    from benchmark.report.tables import format_markdown, format_text
 
     law = {"status": "ok", "J_M": 2.0, "gap": 0.1, "gap_matched": 0.05, "Jr": 1.0,
            "peak_torque": 1.0, "err_T_deg": 0.0, "err_T_next_deg": 0.0, "rate_err_T_deg_s": 0.0}

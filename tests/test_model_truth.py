@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmark.casefile import case_from_dict, dump_case, load_case, resolve_case
+from benchmark.cases.casefile import case_from_dict, dump_case, load_case, resolve_case
 from benchmark.errors import InputError
 from solvers.core.actuator import ActuatorError
 from solvers.core.attitude import quat_from_rotvec, rotation_matrix

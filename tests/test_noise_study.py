@@ -1,11 +1,11 @@
-"""The noise study (benchmark/noise_study.py): batch vs the per-case reference, percentiles,
+"""The noise study (benchmark/studies/noise.py): batch vs the per-case reference, percentiles,
 matched optimum, bad input."""
 
 import numpy as np
 import pytest
 
 from benchmark.cli import main
-from benchmark.noise_study import NOISE_LAWS, run_noise_study, summarize, terminal_deviation
+from benchmark.studies.noise import NOISE_LAWS, run_noise_study, summarize, terminal_deviation
 from benchmark.run import RunOptions
 from solvers.core.attitude import quat_from_rotvec, quat_multiply
 from solvers.simulators.simulate import SimulationOptions, simulate
@@ -77,7 +77,7 @@ def test_matched_resolve_equals_a_full_matched_solve(paper_cases, tmp_path):
     """gap_matched's per-draw re-solve (exact_matched_J, warm start on the optimum's mesh) is the
     matched optimum run_case solves from scratch (cached_optimum with terminal=), to 1e-6; at
     the case's own terminal state it is J* itself."""
-    from benchmark.noise_study import exact_matched_J
+    from benchmark.studies.noise import exact_matched_J
     from benchmark.optimum_cache import cached_optimum
     from solvers.optimal_control.optimum import OptimumOptions
 

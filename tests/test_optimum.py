@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("casadi")
 
-from benchmark.casefile import load_case, resolve_case  # noqa: E402
+from benchmark.cases.casefile import load_case, resolve_case  # noqa: E402
 from solvers.core.attitude import eigen_angle, quat_from_rotvec  # noqa: E402
 from solvers.core.case import Case  # noqa: E402
 from solvers.core.dynamics import angular_acceleration, quat_derivative  # noqa: E402

@@ -193,7 +193,7 @@ def test_infeasible_case_from_the_command_line(tmp_path, monkeypatch):
 def test_paper_case_1_at_0p3_newton_metre():
     # the showcase: paper case 1 (unbounded J* = 9.6358 N^2 m^2 s, peak 0.40 N m) under
     # |M| <= 0.3 N m; certified, on the bound, dearer than the unbounded optimum
-    from benchmark.casefile import load_case, resolve_case
+    from benchmark.cases.casefile import load_case, resolve_case
 
     case = load_case(resolve_case("paper-1"))
     free = solve_optimum(case)

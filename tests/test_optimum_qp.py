@@ -8,7 +8,7 @@ case 3, 26 vs 62 iterations to J = 6267.76. It never finds the global optimum (3
 
 import pytest
 
-from benchmark.casefile import load_case, resolve_case
+from benchmark.cases.casefile import load_case, resolve_case
 from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
 
 

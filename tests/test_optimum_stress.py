@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 import pytest
 
-from benchmark.stress_cases import eigen_axis_cost, stress_cases
+from benchmark.cases.stress_cases import eigen_axis_cost, stress_cases
 from solvers.core.case import Case
 from solvers.core.gap import cost_floor, cost_scale, relative_change, relative_gap
 from solvers.optimal_control.optimum import (OptimumOptions, _rejection, _trajectory_to_lgr, failed_search,
@@ -210,7 +210,7 @@ def test_second_order_check_against_dense_null_space():
 def test_family_path_equals_per_case_path():
     """solve_optimum_family: the same certified J* (own and matched) as solve_optimum."""
     from benchmark.perf import _family_inputs
-    from benchmark.random_cases import random_cases
+    from benchmark.cases.random_cases import random_cases
     from solvers.optimal_control.optimum import solve_optimum_family
 
     cases = random_cases(2, 11, duration=60.0, sample_period=1.0)

@@ -1,4 +1,4 @@
-"""The studies behind REPORT.md's verdicts (benchmark/paper_studies.py) and its verdict vocabulary.
+"""The studies behind REPORT.md's verdicts (benchmark/studies/paper.py) and its verdict vocabulary.
 
 References: analytic values (uniformly turning rate direction; gyroscopic torque of a
 principal-axis spin; the body rate of an inertial w0 under q0 = 180 deg about z), the adaptive
@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmark import paper_studies as ps
-from benchmark.reproduce import VERDICTS
+from benchmark.studies import paper as ps
+from benchmark.studies.reproduce import VERDICTS
 from solvers.simulators.simulate import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -36,7 +36,7 @@ def test_interval_peaks_finds_the_humps():
 
 
 def test_torque_breakdown_analytic():
-    from benchmark.casefile import load_case, resolve_case
+    from benchmark.cases.casefile import load_case, resolve_case
 
     case = load_case(resolve_case("paper-3"))
     t = np.linspace(0, case.duration, 11)
@@ -112,7 +112,7 @@ def test_committed_report_uses_the_verdict_vocabulary():
 
 
 def test_every_figure_has_a_caption_naming_case_clock_and_verdict():
-    from benchmark.figures import CAPTIONS, FIGURES, STUDY_FIGURES, caption
+    from benchmark.report.figures import CAPTIONS, FIGURES, STUDY_FIGURES, caption
 
     assert set(FIGURES) | set(STUDY_FIGURES) == set(CAPTIONS)
     claims = [{"claim": "c", "source": "Figs 9-10", "verdict": "holds partly"}]

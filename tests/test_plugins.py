@@ -20,7 +20,7 @@ import solvers.laws as laws_module
 import solvers.laws.registry as registry_module
 from benchmark.cli import main
 from benchmark.sweep import LocalExecutor, read_results_csv, run_sweep
-from benchmark.sweep_spec import load_spec
+from benchmark.sweep.spec import load_spec
 from solvers.laws import LawSpecError, get_law
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -4,7 +4,7 @@ cache is never trusted blindly, and result files are written atomically with pro
 Cases are built in ``tmp_path`` with durations of 10 s so the whole file stays short on a loaded
 machine; only the solver-failure test uses the shipped ``spherical-rest`` case (its solves are
 cut off after 1e-4 s). Expected values come from the definitions (exit codes documented in
-``benchmark/cli.py``, the cache contract in ``benchmark/optimum_cache.py``), not from captured
+``benchmark/cli/``, the cache contract in ``benchmark/optimum_cache.py``), not from captured
 output.
 """
 
@@ -24,7 +24,7 @@ import pytest
 
 from benchmark import io as bio
 from benchmark import optimum_cache
-from benchmark.casefile import load_case
+from benchmark.cases.casefile import load_case
 from benchmark.cli import main
 from benchmark.optimum_cache import CachedOptimum, cache_key, cached_optimum
 from benchmark.run import RunOptions, run_case, write_run

@@ -112,7 +112,7 @@ def test_sensitivity_cli_rejects_bad_values(tmp_path, capsys):
 def test_vary_case_semantics(paper_cases):
     import numpy as np
 
-    from benchmark.sensitivity import vary_case
+    from benchmark.studies.sensitivity import vary_case
     from solvers.core.attitude import eigen_angle
 
     base = paper_cases["paper-1"]
@@ -129,7 +129,7 @@ def test_vary_case_semantics(paper_cases):
 
 def test_noise_study_monte_carlo(paper_cases):
     from benchmark.run import RunOptions
-    from benchmark.sensitivity import run_study
+    from benchmark.studies.sensitivity import run_study
     from solvers.simulators.simulate import SimulationOptions
 
     base = paper_cases["paper-1"].with_changes(duration=20.0)
@@ -146,7 +146,7 @@ def test_dt_study_with_the_optimum_gives_gaps_against_the_analytic_optimum(paper
     Reference: spherical body rest to rest, J* = 12 I^2 Phi^2 / T^3 (analytic).
     """
     from benchmark.run import RunOptions
-    from benchmark.sensitivity import run_study
+    from benchmark.studies.sensitivity import run_study
     from solvers.core.case import Case
     from solvers.optimal_control.optimum import OptimumOptions
 

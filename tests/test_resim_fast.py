@@ -343,7 +343,7 @@ def _search_point(case):
 
 
 def test_second_order_check_on_a_random_case_and_paper_1(paper_cases):
-    from benchmark.random_cases import random_cases
+    from benchmark.cases.random_cases import random_cases
     from solvers.optimal_control.optimum import second_order_check
 
     for case in (random_cases(1, 11, duration=60.0, sample_period=1.0)[0],

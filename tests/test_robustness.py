@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from benchmark.robustness import run_parts, run_robustness, statistics, summarize_draws
+from benchmark.studies.robustness import run_parts, run_robustness, statistics, summarize_draws
 from benchmark.sweep.executors import LocalExecutor
-from benchmark.uncertainty import (BLOCK, STANDARD_UNCERTAINTY, Uncertainty, draw_perturbation,
+from benchmark.studies.uncertainty import (BLOCK, STANDARD_UNCERTAINTY, Uncertainty, draw_perturbation,
                                    perturbed_case)
 from solvers.core.attitude import quat_from_rotvec, rotation_matrix
 from solvers.core.case import Case, CaseBatch
@@ -149,7 +149,7 @@ def test_statistics_and_the_completion_rule():
 
 
 def test_resume_reuses_parts_and_gives_the_same_numbers(tmp_path, monkeypatch):
-    import benchmark.robustness as rb
+    import benchmark.studies.robustness as rb
 
     monkeypatch.setattr(rb, "DRAWS_PER_PART", 2)
     cases = [short_case(), short_case("other", inertia=[25.0, 20.0, 18.0])]
@@ -175,7 +175,7 @@ def test_resume_reuses_parts_and_gives_the_same_numbers(tmp_path, monkeypatch):
 
 
 def test_a_failing_part_is_a_result(tmp_path):
-    from benchmark.robustness import plan_parts
+    from benchmark.studies.robustness import plan_parts
 
     case = short_case()
     parts, _ = plan_parts([case], [_law("lagrange")], [Uncertainty()], 2, 0,
@@ -208,7 +208,7 @@ def test_seeded_study_is_the_same_on_local_and_dask_executors(tmp_path):
 
 
 def test_command_writes_tables_and_figure_and_repeats(tmp_path):
-    from benchmark.casefile import dump_case
+    from benchmark.cases.casefile import dump_case
     from benchmark.cli import main
 
     path = tmp_path / "short.toml"
@@ -246,8 +246,8 @@ def test_command_errors_are_one_line(tmp_path, capsys):
 
 
 def test_robust_leaderboard_ranks_by_completion_then_p90(tmp_path):
-    from benchmark.library import load_library
-    from benchmark.robust_leaderboard import _rank_key, run_robust_leaderboard
+    from benchmark.cases.library import load_library
+    from benchmark.studies.robust_leaderboard import _rank_key, run_robust_leaderboard
 
     groups = [{"completion": 0.9, "gap": {"p90": 0.01}}, {"completion": 1.0, "gap": {"p90": 0.5}},
               {"completion": 1.0, "gap": {"p90": 0.1}}, {"completion": 1.0, "gap": {"p90": None}}]

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmark.casefile import builtin_case_names
+from benchmark.cases.casefile import builtin_case_names
 from benchmark.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent

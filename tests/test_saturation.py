@@ -204,7 +204,7 @@ def test_time_above_zero_is_exact_for_parabolas():
 # ------------------------------------------------------------------ studies, sweeps, tables
 def test_sensitivity_parameters_set_the_limit(paper_cases):
     from benchmark.errors import InputError
-    from benchmark.sensitivity import vary_case
+    from benchmark.studies.sensitivity import vary_case
 
     base = paper_cases["paper-1"]
     assert vary_case(base, "max_torque", 0.3).actuator.norm_bound == 0.3
@@ -226,7 +226,7 @@ def test_sensitivity_cli_rejects_a_bad_bound(tmp_path, capsys):
 
 def test_sweep_grid_max_torque_and_its_errors():
     from benchmark.errors import InputError
-    from benchmark.sweep_spec import spec_from_dict
+    from benchmark.sweep.spec import spec_from_dict
 
     def spec(parameters):
         return spec_from_dict({"grid": {"base": "paper-1", "parameters": parameters},
@@ -246,7 +246,7 @@ def test_sweep_grid_max_torque_and_its_errors():
 
 def test_run_table_has_the_saturation_column_only_with_a_limit(paper_cases):
     from benchmark.run import RunOptions, run_case
-    from benchmark.tables import format_markdown
+    from benchmark.report.tables import format_markdown
 
     base = paper_cases["paper-1"].with_changes(duration=20.0)
     options = RunOptions(laws=("lagrange",), optimum=None, curvature_audit=False)

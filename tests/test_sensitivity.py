@@ -114,7 +114,7 @@ def test_table_and_bad_lambda():
 # ---------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def sphere_optimum():
-    from benchmark.casefile import load_case, resolve_case
+    from benchmark.cases.casefile import load_case, resolve_case
     from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
 
     case = load_case(resolve_case("spherical-rest"))

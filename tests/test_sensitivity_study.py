@@ -1,4 +1,4 @@
-"""The sensitivity study (benchmark/sensitivity.py): its progress bar, and that it computes
+"""The sensitivity study (benchmark/studies/sensitivity.py): its progress bar, and that it computes
 only what its rows report, with the optima of run_case."""
 
 from pathlib import Path
@@ -8,7 +8,7 @@ import pytest
 
 from benchmark.cli import main
 from benchmark.run import RunOptions, run_case
-from benchmark.sensitivity import run_study
+from benchmark.studies.sensitivity import run_study
 from solvers.core.case import Case
 from solvers.simulators.simulate import SimulationOptions
 
@@ -53,7 +53,7 @@ def test_the_bar_counts_values_laws_and_draws_and_leaves_the_rows_alone(short_ba
 
 @pytest.mark.slow  # the same bar as the test above, through the noise study's batches
 def test_the_noise_study_bar_counts_levels_laws_and_draws(short_base, capsys):
-    from benchmark.noise_study import run_noise_study
+    from benchmark.studies.noise import run_noise_study
 
     options = RunOptions(laws=("lagrange",), optimum=None, simulation=SimulationOptions(seed=2))
     quiet = run_noise_study(short_base, [0.0, 10.0], options, draws=3, laws=("lagrange",),
@@ -84,7 +84,7 @@ def test_a_torque_study_has_run_cases_optima_and_no_extras(monkeypatch):
     value) are those run_case solves on its own, to the certification tolerance; the study
     solves no minimum time and no curvature audit (its rows report neither)."""
     from benchmark import run
-    from benchmark.sensitivity import vary_case
+    from benchmark.studies.sensitivity import vary_case
     from solvers.optimal_control.optimum import OptimumOptions
 
     inertia, phi, T = 2.0, np.radians(40.0), 8.0
@@ -120,7 +120,7 @@ def test_an_infeasible_bound_is_decided_by_the_minimum_time_as_the_solver_does()
     """Rest-to-rest eigen-axis slew of a sphere under |M| <= 0.05 N m: the minimum time is
     2 sqrt(phi I / m) = 10.57 s (bang-bang), above T = 8 s. The study reports it infeasible
     from the minimum time, as solve_optimum does, without the search."""
-    from benchmark.sensitivity import _infeasible_by_min_time, vary_case
+    from benchmark.studies.sensitivity import _infeasible_by_min_time, vary_case
     from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
 
     inertia, phi, T = 2.0, np.radians(40.0), 8.0

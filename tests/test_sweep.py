@@ -22,7 +22,7 @@ import pytest
 from benchmark.cli import main
 from benchmark.errors import InputError
 from benchmark.sweep import DaskExecutor, LocalExecutor, read_results_csv, run_sweep
-from benchmark.sweep_spec import load_spec, spec_from_dict
+from benchmark.sweep.spec import load_spec, spec_from_dict
 from sweep_faults import faulty
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,7 +80,7 @@ def test_grid_is_a_cartesian_product_keeping_the_target_rate():
                                                    "w0_scale": [0.0, 2.0],
                                                    "inertia_asymmetry": [0.0, 0.5]}},
     })
-    from benchmark.casefile import load_case, resolve_case
+    from benchmark.cases.casefile import load_case, resolve_case
 
     base = load_case(resolve_case("paper-1"))
     assert len(spec.cases) == 8 and spec.parameters == ("sample_period", "w0_scale",
@@ -98,7 +98,7 @@ def test_grid_is_a_cartesian_product_keeping_the_target_rate():
 
 
 def test_random_family_matches_random_cases(small_spec):
-    from benchmark.random_cases import random_cases
+    from benchmark.cases.random_cases import random_cases
 
     spec = load_spec(small_spec)
     direct = random_cases(4, 11, duration=4.0, sample_period=1.0, max_rate_deg_s=0.5,
@@ -311,7 +311,7 @@ slew_angle_range_deg = [10.0, 30.0]
     assert summary["options"]["optimum"]["search"] is False
     text = (tmp_path / "out" / "aggregate.md").read_text()
     assert "## gap, all cases" in text and " by all" not in text
-    # gaps in percent, as `slewbench run` prints them (benchmark.tables: "{:+.4%}")
+    # gaps in percent, as `slewbench run` prints them (benchmark.report.tables: "{:+.4%}")
     assert f"| {float(row['gap']):+.4%} |" in text
 
 

@@ -1,6 +1,6 @@
 """``slewbench sweep SPEC.toml --out DIR``: run a grid or a random family of cases in parallel.
 
-The spec schema is documented in :mod:`benchmark.sweep_spec` (examples in ``cases/sweeps/``).
+The spec schema is documented in :mod:`benchmark.sweep.spec` (examples in ``cases/sweeps/``).
 The package's modules, one job each:
 
 - :mod:`~benchmark.sweep.worker`: what a worker process does with a task (simulate the laws,

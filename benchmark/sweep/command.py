@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..cli_options import default_cache_dir
+from ..cli.options import default_cache_dir
 from ..errors import InputError
 from .executors import DaskExecutor, LocalExecutor
 from .orchestrate import Terminated, run_sweep
@@ -60,13 +60,13 @@ def executor_from_args(args):
 
 
 def _cmd_sweep(args):
-    from ..sweep_spec import load_spec
+    from .spec import load_spec
 
     spec = load_spec(args.spec)
     if args.law_option:
         import dataclasses
 
-        from ..cli_options import parse_laws
+        from ..cli.options import parse_laws
 
         laws = parse_laws(spec.options.laws, args.law_option)
         spec = dataclasses.replace(spec, options=dataclasses.replace(spec.options, laws=laws))

@@ -45,7 +45,7 @@ def run_sweep(spec, out_dir, *, executor=None, progress=None, retry_failed=False
     Parameters
     ----------
     spec : SweepSpec
-        From :func:`benchmark.sweep_spec.load_spec`.
+        From :func:`benchmark.sweep.spec.load_spec`.
     out_dir : path
         Output directory (created); holds ``parts/``, ``results.csv``, ``summary.json`` and
         ``aggregate.md``.

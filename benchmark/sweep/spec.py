@@ -34,7 +34,7 @@ nothing else; ``[grid]`` and ``[random]`` are mutually exclusive, exactly one is
     max_torque = [1.0, 0.5, 0.3]     # N m, > 0: actuator limit |M| <= value (norm bound)
     # max_torque_box = [0.3, 0.2]    # N m, > 0: |M_i| <= value on each axis (not with max_torque)
 
-    # or a seeded random family (the arguments of benchmark.random_cases.random_cases)
+    # or a seeded random family (the arguments of benchmark.cases.random_cases.random_cases)
     [random]
     n = 20                           # required, integer >= 1
     seed = 7                         # required, integer >= 0
@@ -55,7 +55,7 @@ cases (the last parameter varies fastest) and the CSV columns. A grid case keeps
 (q0, qT, wT) and derives ``qT_next`` for its own sample period (``Case.with_changes``), so its
 ``target_given`` is ``"wT"`` even at the base's own parameter values; its name is
 ``<base>@<param>=<value>+...`` (no comma, so no CSV quoting). Random case ``i`` is
-``random-<seed>-<i>`` as in :func:`~benchmark.random_cases.random_cases` and does not depend
+``random-<seed>-<i>`` as in :func:`~benchmark.cases.random_cases.random_cases` and does not depend
 on ``n``. Parts are keyed by the case hash, which includes the name.
 
 Command-line flags do not override the spec (the spec is the record of what was run); the
@@ -92,8 +92,8 @@ import numpy as np
 from solvers.core.case import CaseError, asymmetric_inertia
 from solvers.laws import DEFAULT_LAWS
 
-from .casefile import TomlReader, _kind, load_case, read_toml, resolve_case
-from .errors import InputError
+from ..cases.casefile import TomlReader, _kind, load_case, read_toml, resolve_case
+from ..errors import InputError
 
 __all__ = ["SweepSpec", "SweepCase", "load_spec", "spec_from_dict", "GRID_PARAMETERS",
            "DEFAULT_SLEW_ANGLE_EDGES"]
@@ -231,7 +231,7 @@ class _SpecReader(TomlReader):
     def options(self, value, laws):
         from solvers.simulators.simulate import SimulationOptions
 
-        from .run import RunOptions
+        from ..run import RunOptions
 
         self.table(value, "options", _OPTION_KEYS)
         f = "options."
@@ -339,7 +339,7 @@ class _SpecReader(TomlReader):
         return names, cases
 
     def random(self, value):
-        from .random_cases import random_case
+        from ..cases.random_cases import random_case
 
         self.table(value, "random", _RANDOM_KEYS)
         f = "random."

@@ -4,11 +4,11 @@
 and the ``REPORT.md`` written by ``slewbench reproduce`` all render these lists; nothing is
 copied by hand. In the Markdown files the rendered text sits between the markers
 ``<!-- BEGIN generated:NAME -->`` and ``<!-- END generated:NAME -->``;
-``python -m benchmark.paper_notes`` rewrites those blocks and
-``python -m benchmark.paper_notes --check`` (and ``tests/test_docs.py``) fails when a block differs
+``python -m benchmark.report.paper_notes`` rewrites those blocks and
+``python -m benchmark.report.paper_notes --check`` (and ``tests/test_docs.py``) fails when a block differs
 from what these lists render. README's results table is rendered the same way from the
 committed ``results/paper/summary.json``: after ``slewbench reproduce --out results/paper`` run
-``python -m benchmark.paper_notes`` to refresh it.
+``python -m benchmark.report.paper_notes`` to refresh it.
 
 Equation numbers are the paper's (Tanygin, "Closed-loop near-optimal slew control using
 interpolation polynomials without angular velocity"). Conventions: ``docs/conventions.md``.
@@ -19,6 +19,8 @@ from __future__ import annotations
 import re
 import sys
 from pathlib import Path
+
+from ..io import REPO_ROOT
 
 __all__ = ["ERRATA", "INTERPRETATIONS", "VERIFIED", "render", "GENERATED_FILES",
            "update_file", "check_files"]
@@ -200,7 +202,7 @@ def render(name: str) -> str:
     return _RENDER[name]()
 
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = REPO_ROOT
 #: files holding generated blocks, relative to the repository root
 GENERATED_FILES = ("README.md", "docs/errata.md", "docs/interpretation.md",
                    "docs/verified-equations.md")
@@ -237,7 +239,7 @@ def main(argv=None) -> int:
         stale = check_files()
         for rel in stale:
             print(f"error: {rel}: generated block out of date "
-                  "(run python -m benchmark.paper_notes)", file=sys.stderr)
+                  "(run python -m benchmark.report.paper_notes)", file=sys.stderr)
         return 1 if stale else 0
     for rel in GENERATED_FILES:
         if update_file(ROOT / rel):

@@ -25,7 +25,7 @@ from solvers.core.attitude import eigen_angle, rotation_matrix
 from solvers.core.dynamics import angular_acceleration, propagate_torque_free
 from solvers.core.sensitivity import scaled_sensitivities
 
-from .paper_studies import PAPER_START, QUANTITIES, direction_rate
+from ..studies.paper import PAPER_START, QUANTITIES, direction_rate
 
 __all__ = ["make_figures", "FIGURES", "STUDY_FIGURES", "caption", "CAPTIONS",
            "torque_limit_figure", "write_torque_limit_figure"]
@@ -487,7 +487,7 @@ FIGURES = {
     "fig13_body_z_sphere": fig13,
 }
 
-#: figures drawn from the studies of :mod:`benchmark.paper_studies` (``(outcomes, studies)``)
+#: figures drawn from the studies of :mod:`benchmark.studies.paper` (``(outcomes, studies)``)
 STUDY_FIGURES = {
     "fig10b_rate_error_readings": fig10b,
     "fig14_dt_convergence": fig14,
@@ -583,7 +583,7 @@ def make_figures(outcomes, out_dir, dpi=110, pdf=True, studies=None):
     """
     import io
 
-    from .io import atomic_write_bytes
+    from ..io import atomic_write_bytes
 
     out_dir = Path(out_dir)
     paths = []
@@ -611,7 +611,7 @@ def torque_limit_figure(study):
     Parameters
     ----------
     study : dict
-        A :func:`benchmark.sensitivity.run_study` result with ``param`` ``max_torque`` (norm
+        A :func:`benchmark.studies.sensitivity.run_study` result with ``param`` ``max_torque`` (norm
         bound) or ``max_torque_box`` (per-axis bound).
 
     Returns
@@ -718,7 +718,7 @@ def save_png(fig, path, dpi=110):
     """
     import io
 
-    from .io import atomic_write_bytes
+    from ..io import atomic_write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
@@ -799,7 +799,7 @@ def write_torque_limit_figure(study, path, dpi=110):
     """
     import io
 
-    from .io import atomic_write_bytes
+    from ..io import atomic_write_bytes
 
     buf = io.BytesIO()
     torque_limit_figure(study).savefig(buf, format="png", dpi=dpi, metadata={"Software": None})

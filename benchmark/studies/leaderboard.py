@@ -7,7 +7,7 @@ and deg/s.
 
 What it does
 ------------
-1. Reads the library (:func:`benchmark.library.load_library`): every case file must hash to
+1. Reads the library (:func:`benchmark.cases.library.load_library`): every case file must hash to
    the ``case_sha256`` of its reference row, and reference.csv and reference.json must agree;
    otherwise it stops with one line naming reference.csv and the row's field (exit 2).
 2. Runs the laws on every case through the sweep machinery (:func:`benchmark.sweep.run_sweep`:
@@ -34,7 +34,7 @@ import math
 import sys
 from pathlib import Path
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["add_parser", "run_leaderboard", "leaderboard_tables", "OUTPUT_FILES"]
 
@@ -46,7 +46,7 @@ _CASE_COLUMNS = ("J_M", "err_T_deg", "err_T_next_deg", "rate_err_T_deg_s", "peak
 
 def add_parser(subparsers, add_common=None):
     """Register ``slewbench leaderboard``."""
-    from .sweep.command import add_execution_arguments
+    from ..sweep.command import add_execution_arguments
 
     p = subparsers.add_parser(
         "leaderboard", help="rank laws over the case library by their gap to the certified J*",
@@ -56,7 +56,7 @@ def add_parser(subparsers, add_common=None):
                     "law the median, 90th percentile and worst gap and gap_matched and the "
                     "failures, over all cases and per category. Rerun the same command to "
                     "resume.")
-    from .cli_options import add_law_options
+    from ..cli.options import add_law_options
 
     add_law_options(p, None, "comma-separated laws (built-in names, entry-point names, "
                              "module:Class or path/to/file.py:Class); default every registered "
@@ -74,7 +74,7 @@ def add_parser(subparsers, add_common=None):
     p.add_argument("--uncertainty", default=None, choices=("standard",),
                    help="the robust view: every law over the library under the standard "
                         "uncertainty (seeded draws of model, actuator and noise errors; "
-                        "benchmark.robust_leaderboard, docs/robustness.md), ranked by "
+                        "benchmark.studies.robust_leaderboard, docs/robustness.md), ranked by "
                         "completion, then p90 gap")
     add_execution_arguments(p)  # --workers, --dask, --retry-failed, --no-progress, caches
     p.set_defaults(func=_cmd_leaderboard)
@@ -84,10 +84,10 @@ def add_parser(subparsers, add_common=None):
 def _cmd_leaderboard(args):
     from solvers.laws import registered_laws
 
-    from .cli_options import parse_laws
-    from .library import LIBRARY_DIR, load_library
-    from .sweep.command import executor_from_args
-    from .sweep.orchestrate import Terminated
+    from ..cli.options import parse_laws
+    from ..cases.library import LIBRARY_DIR, load_library
+    from ..sweep.command import executor_from_args
+    from ..sweep.orchestrate import Terminated
 
     laws = args.laws
     if laws is None:  # every law that loads; a broken plug-in nobody named is only a warning
@@ -103,7 +103,7 @@ def _cmd_leaderboard(args):
     names = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
     entries = load_library(directory, names)
     executor, cache_dir = executor_from_args(args)
-    if args.uncertainty is not None:  # the robust view lives in benchmark.robust_leaderboard
+    if args.uncertainty is not None:  # the robust view lives in benchmark.studies.robust_leaderboard
         from .robust_leaderboard import robust_leaderboard_command
 
         return robust_leaderboard_command(args, entries, laws, executor, directory)
@@ -125,11 +125,11 @@ def _cmd_leaderboard(args):
 # ---------------------------------------------------------------------------------------------
 def _library_spec(entries, laws, options, library_dir):
     """The sweep of the leaderboard: one :class:`SweepCase` per library case, binned by
-    category (a :class:`benchmark.sweep_spec.SweepSpec` made in code, not read from TOML)."""
+    category (a :class:`benchmark.sweep.spec.SweepSpec` made in code, not read from TOML)."""
     import hashlib
 
-    from .library import LIBRARY_NAME
-    from .sweep_spec import SweepCase, SweepSpec
+    from ..cases.library import LIBRARY_NAME
+    from ..sweep.spec import SweepCase, SweepSpec
 
     table = Path(library_dir) / "reference.csv"
     source = {"library": LIBRARY_NAME, "reference": str(table),
@@ -150,7 +150,7 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
     Parameters
     ----------
     entries : list of LibraryEntry
-        From :func:`benchmark.library.load_library` (verified against the reference table).
+        From :func:`benchmark.cases.library.load_library` (verified against the reference table).
     laws : sequence
         The laws: :class:`solvers.laws.LawSpec` (with their options), or anything
         :func:`solvers.laws.resolve_laws` takes.
@@ -176,15 +176,15 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
     """
     from solvers.simulators.simulate import SimulationOptions
 
-    from .io import provenance
-    from .run import RunOptions
-    from .sweep import run_sweep
+    from ..io import provenance
+    from ..run import RunOptions
+    from ..sweep import run_sweep
 
     if not entries:
         raise InputError("no cases to run", field="--only")
     optimum = None
     if resolve_optimum:
-        from .library import reference_options
+        from ..cases.library import reference_options
 
         optimum = reference_options()
     options = RunOptions(laws=laws, simulation=SimulationOptions(), optimum=optimum,
@@ -195,7 +195,7 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
     out = Path(out_dir)
     summary = run_sweep(spec, out / "sweep", executor=executor, progress=progress,
                         retry_failed=retry_failed, cache_dir=cache_dir)
-    from .sweep import read_results_csv
+    from ..sweep import read_results_csv
 
     rows = read_results_csv(out / "sweep" / "results.csv")
     board = leaderboard_tables(entries, laws, rows, spec)
@@ -259,7 +259,7 @@ def law_costs(entries, laws):
 
 def _part_versions(parts_dir, entries, opt_hash):
     """The code versions that computed the cases' parts (a resumed run may span several)."""
-    from .sweep.parts import part_key, part_path, read_part
+    from ..sweep.parts import part_key, part_path, read_part
 
     versions = set()
     for e in entries:
@@ -310,7 +310,7 @@ def leaderboard_tables(entries, laws, rows, spec) -> dict:
     from solvers.core.completion import completed, completion_rule
     from solvers.core.gap import cost_floor, relative_gap
 
-    from .sweep.aggregates import summary_statistics
+    from ..sweep.aggregates import summary_statistics
 
     by_name = {e.case.name: e for e in entries}
     runs, cases = [], {}
@@ -419,7 +419,7 @@ def _ranking_markdown(board) -> str:
 
 
 def _markdown(board) -> str:
-    from .library import CATEGORIES
+    from ..cases.library import CATEGORIES
 
     lib = board["library"]
     laws = [entry["law"] for entry in board["laws"]]
@@ -497,7 +497,7 @@ _GROUP_COLUMNS = ("cases", "completed", "completion", "failures", "not_applicabl
 
 
 def _write(out, board):
-    from .io import atomic_write_text, write_csv, write_json
+    from ..io import atomic_write_text, write_csv, write_json
 
     stats = _METRICS + _TERMINAL
     columns = (["group_by", "group", "law", *_GROUP_COLUMNS]
@@ -519,7 +519,7 @@ def _write(out, board):
                 "gaps as fractions: (J_M - J*)/J*, over completed runs; completion rule "
                 f"{board['completion_rule']}"]
     write_csv(out / "leaderboard.csv", columns, table, comments)
-    from .figures import pareto_figure, save_png
+    from ..report.figures import pareto_figure, save_png
 
     save_png(pareto_figure(board), out / "leaderboard.png")
     write_json(out / "leaderboard.json", board)

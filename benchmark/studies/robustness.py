@@ -9,7 +9,7 @@ certified optimum is solved for, once per case, shared by every draw) and gives 
 ``--inertia-error`` (relative; principal moments and axes), ``--bias-error`` (N m s),
 the truth's actuator error ``--actuator-scale`` (relative) and
 ``--actuator-misalignment-deg``, and the star-tracker noise ``--noise-arcsec`` of the loop.
-How each draw is made, exactly: :mod:`benchmark.uncertainty`. ``--inertia-error`` takes a
+How each draw is made, exactly: :mod:`benchmark.studies.uncertainty`. ``--inertia-error`` takes a
 comma-separated list: one **level** per value, the other errors the same, the same draws
 (common random numbers) at every level, for every law and every case.
 
@@ -61,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, exception_text
+from ..errors import InputError, exception_text
 
 __all__ = ["add_parser", "run_robustness", "run_parts", "evaluate_part", "statistics",
            "robustness_markdown", "robustness_figure", "DRAWS_PER_PART", "METRICS", "STATS",
@@ -126,7 +126,7 @@ def evaluate_part(items, options=None):
     """
     from solvers.simulators.batch import simulate_batch
 
-    from .io import json_safe
+    from ..io import json_safe
 
     outcomes = []
     for index, payload in items:
@@ -198,8 +198,8 @@ def part_key(law, level, seed, units, cases, simulation, optima) -> str:
     options, the matched-gap optima (status, J, sign), the code version and the simulator."""
     from solvers import __version__
 
-    from .io import json_safe
-    from .sweep.worker import simulator_id
+    from ..io import json_safe
+    from ..sweep.worker import simulator_id
 
     spec = {"format": PART_FORMAT, "law": law.as_dict(), "level": level, "seed": seed,
             "units": [[cases[c].sha256, p.draw] for c, p in units],
@@ -270,9 +270,9 @@ def run_parts(parts, out_dir, *, executor=None, progress=None, retry_failed=Fals
     """
     from tqdm import tqdm
 
-    from .io import json_safe, provenance, write_json
-    from .sweep.executors import LocalExecutor, Task
-    from .sweep.parts import remove_stray_temporaries
+    from ..io import json_safe, provenance, write_json
+    from ..sweep.executors import LocalExecutor, Task
+    from ..sweep.parts import remove_stray_temporaries
 
     out = Path(out_dir)
     parts_dir = out / "parts"
@@ -348,7 +348,7 @@ def _optima(cases, optimum_options, cache_dir, matched_gap):
         if optimum_options is None:
             out.append((None, None))
             continue
-        from .optimum_cache import cached_optimum
+        from ..optimum_cache import cached_optimum
 
         print(f"optimum of {case.name} ...", file=sys.stderr, flush=True)
         optimum = cached_optimum(case, optimum_options, cache_dir)
@@ -515,7 +515,7 @@ def run_robustness(cases, laws, out_dir, *, levels, draws, seed=0, optimum_optio
     out_dir : path
         Output directory (created).
     levels : list of Uncertainty
-        One level per entry (:class:`benchmark.uncertainty.Uncertainty`).
+        One level per entry (:class:`benchmark.studies.uncertainty.Uncertainty`).
     draws : int
         Seeded draws per case and level (>= 1).
     seed : int
@@ -546,8 +546,8 @@ def run_robustness(cases, laws, out_dir, *, levels, draws, seed=0, optimum_optio
     from solvers.laws import resolve_laws
     from solvers.simulators.loop import SimulationOptions
 
-    from .io import provenance
-    from .sweep.executors import LocalExecutor
+    from ..io import provenance
+    from ..sweep.executors import LocalExecutor
 
     if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
         raise InputError(f"must be an integer >= 1, got {draws!r}", field="--draws")
@@ -759,8 +759,8 @@ def _csv_columns():
 def write_robustness(study, out_dir, figure=True):
     """Write robustness.md, .csv, .json, robustness_draws.json and a figure per case
     (atomically); returns the path of robustness.json."""
-    from .figures import save_png
-    from .io import atomic_write_text, json_safe, write_csv, write_json
+    from ..report.figures import save_png
+    from ..io import atomic_write_text, json_safe, write_csv, write_json
 
     out = Path(out_dir)
     study["figures"] = {}
@@ -819,8 +819,8 @@ def _float_list(text, field):
 
 def add_parser(subparsers, add_common=None):
     """Register ``slewbench robustness``."""
-    from .cli_options import add_law_options
-    from .sweep.command import add_execution_arguments
+    from ..cli.options import add_law_options
+    from ..sweep.command import add_execution_arguments
 
     p = subparsers.add_parser(
         "robustness", help="seeded draws of model errors (inertia, bias, actuator, noise): "
@@ -882,9 +882,9 @@ def levels_from_args(args):
 
 
 def _cmd_robustness(args):
-    from .casefile import load_case, resolve_case
-    from .cli_options import parse_laws
-    from .sweep.command import executor_from_args
+    from ..cases.casefile import load_case, resolve_case
+    from ..cli.options import parse_laws
+    from ..sweep.command import executor_from_args
 
     cases = [load_case(resolve_case(arg)) for arg in args.cases]
     laws = parse_laws(args.laws, args.law_option)

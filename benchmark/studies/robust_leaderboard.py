@@ -1,14 +1,14 @@
 """``slewbench leaderboard --uncertainty standard``: the leaderboard when the laws do not know
 the body exactly.
 
-Every law runs every case of the library :data:`~benchmark.uncertainty.STANDARD_DRAWS` times,
+Every law runs every case of the library :data:`~benchmark.studies.uncertainty.STANDARD_DRAWS` times,
 each draw with a model of the body and an actuator error drawn from
-:data:`~benchmark.uncertainty.STANDARD_UNCERTAINTY` (5 % inertia, 1 % actuator scale factor,
+:data:`~benchmark.studies.uncertainty.STANDARD_UNCERTAINTY` (5 % inertia, 1 % actuator scale factor,
 0.1 deg misalignment, 10 arcsec star-tracker noise, all 1 sigma; the values and why:
-docs/robustness.md; how a draw is made: :mod:`benchmark.uncertainty`) with seed
-:data:`~benchmark.uncertainty.STANDARD_SEED`. The body stays the truth, so J* is the library's
+docs/robustness.md; how a draw is made: :mod:`benchmark.studies.uncertainty`) with seed
+:data:`~benchmark.studies.uncertainty.STANDARD_SEED`. The body stays the truth, so J* is the library's
 reference J* (``reference.csv``, not re-solved). Draws of all the cases of one duration and
-sample period run as batches of :data:`UNITS_PER_PART` (:func:`benchmark.robustness.run_parts`:
+sample period run as batches of :data:`UNITS_PER_PART` (:func:`benchmark.studies.robustness.run_parts`:
 local processes or Dask, resumable, a progress bar).
 
 Ranking: by **completion** (the share of all (case, draw) runs that completed, the rule of
@@ -27,7 +27,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["run_robust_leaderboard", "robust_tables", "robust_leaderboard_command",
            "UNITS_PER_PART", "OUTPUT_FILES", "UNCERTAINTY_SETS"]
@@ -56,7 +56,7 @@ def run_robust_leaderboard(entries, laws, out_dir, *, uncertainty=None, draws=No
     Parameters
     ----------
     entries : list of LibraryEntry
-        From :func:`benchmark.library.load_library` (verified against the reference table).
+        From :func:`benchmark.cases.library.load_library` (verified against the reference table).
     laws : sequence
         LawSpecs, or anything :func:`solvers.laws.resolve_laws` takes.
     out_dir : path
@@ -85,10 +85,10 @@ def run_robust_leaderboard(entries, laws, out_dir, *, uncertainty=None, draws=No
     from solvers.laws import resolve_laws
     from solvers.simulators.loop import SimulationOptions
 
-    from .io import provenance
-    from .library import LIBRARY_NAME
+    from ..io import provenance
+    from ..cases.library import LIBRARY_NAME
     from .robustness import collect, plan_parts, run_parts
-    from .sweep.worker import simulator_id
+    from ..sweep.worker import simulator_id
 
     standard, standard_draws, standard_seed = _sets()["standard"]
     uncertainty = uncertainty or standard
@@ -133,7 +133,7 @@ def robust_tables(entries, laws, records, draws) -> dict:
     entries : list of LibraryEntry
     laws : sequence of str
     records : dict
-        :func:`benchmark.robustness.collect`'s ``(case, level, law) -> {draw: record}``.
+        :func:`benchmark.studies.robustness.collect`'s ``(case, level, law) -> {draw: record}``.
     draws : int
         Draws per case.
 
@@ -233,7 +233,7 @@ def ranking_markdown(board) -> str:
 
 
 def _markdown(board) -> str:
-    from .library import CATEGORIES
+    from ..cases.library import CATEGORIES
 
     u, lib, rule = board["uncertainty"], board["library"], board["completion_rule"]
     laws = [law["name"] for law in board["laws"]]
@@ -281,7 +281,7 @@ def _markdown(board) -> str:
 
 
 def _write(out, board):
-    from .io import atomic_write_text, write_csv, write_json
+    from ..io import atomic_write_text, write_csv, write_json
 
     stats = ("gap", *_TERMINAL)
     columns = (["group_by", "group", "law", "cases", "runs", "completed", "completion",

@@ -6,7 +6,7 @@ For every value the base case is modified (below), each law is simulated and, un
 ``--no-optimum``, compared with the certified optimum (``gap``) and with the optimum to the
 terminal state the law reached (``gap_matched``). Output: ``sensitivity_<param>.csv``,
 ``.md`` and ``.json`` in DIR (and ``.png`` for the actuator-limit parameters, drawn by
-:func:`benchmark.figures.torque_limit_figure`), written atomically, with the code version,
+:func:`benchmark.report.figures.torque_limit_figure`), written atomically, with the code version,
 base-case hash and options.
 
 Parameters (the grid is data, :data:`PARAMS`):
@@ -32,7 +32,7 @@ Parameters (the grid is data, :data:`PARAMS`):
                  equal bounds: for unequal ones vary a base case whose ``[actuator]`` is a box
                  with a sweep grid, or write the cases).
 ``noise_arcsec`` star-tracker noise, 1 sigma per axis (arcsec): on the command line this is the
-                 noise study of :mod:`benchmark.noise_study` (lagrange, osculating-fd,
+                 noise study of :mod:`benchmark.studies.noise` (lagrange, osculating-fd,
                  osculating; ``--draws`` seeded draws per level as one batch; median and 90th
                  percentile; ``noise_<case>.{json,csv,md,png}``). :func:`run_study` keeps the
                  per-case reference path (mean and std over the draws).
@@ -71,8 +71,8 @@ from solvers.core.attitude import quat_conjugate, quat_from_rotvec, quat_multipl
 from solvers.core.case import CaseError, asymmetric_inertia, satisfies_triangle_inequality
 from solvers.core.names import unknown_name_message
 
-from .errors import InputError
-from .io import atomic_write_text, provenance, write_csv, write_json
+from ..errors import InputError
+from ..io import atomic_write_text, provenance, write_csv, write_json
 
 __all__ = ["PARAMS", "vary_case", "run_study", "write_study", "add_parser"]
 
@@ -164,7 +164,7 @@ def _value_optima(case, sims, options, neighbours):
     (:func:`benchmark.run.run_case` then solves the case on its own)."""
     from solvers.optimal_control.optimum import solve_optimum_family
 
-    from .run import family_starts
+    from ..run import family_starts
 
     if case.actuator is not None:
         infeasible = _infeasible_by_min_time(case, options.optimum)
@@ -225,7 +225,7 @@ def run_study(base, param, values, options, draws=5, progress=None):
 
     ``options`` is a :class:`benchmark.run.RunOptions`; its simulation seed is the first seed
     of the Monte Carlo draws for ``noise_arcsec``. ``progress``: a bar over values x laws x
-    draws on stderr (:func:`benchmark.noise_study.progress_bar`: None shows it when stderr
+    draws on stderr (:func:`benchmark.studies.noise.progress_bar`: None shows it when stderr
     is a terminal).
 
     Only what the rows report is computed: no curvature audit and no minimum time (run_case's
@@ -233,8 +233,8 @@ def run_study(base, param, values, options, draws=5, progress=None):
     optimal problem, the optima of each value are solved by the family path
     (:func:`_value_optima`; not through the on-disk cache, which holds per-case solves).
     """
-    from .noise_study import progress_bar
-    from .run import run_case, simulate_or_error
+    from .noise import progress_bar
+    from ..run import run_case, simulate_or_error
 
     if param not in PARAMS:
         raise InputError(unknown_name_message(param, PARAMS, "parameter"), field="--param")
@@ -246,7 +246,7 @@ def run_study(base, param, values, options, draws=5, progress=None):
     options = dataclasses.replace(options, curvature_audit=False)
     shared = None
     if options.optimum is not None and param in ("dt", "noise_arcsec"):
-        from .optimum_cache import cached_optimum
+        from ..optimum_cache import cached_optimum
 
         shared = cached_optimum(base, options.optimum, options.cache_dir)
     n_seeds = draws if param == "noise_arcsec" else 1
@@ -351,7 +351,7 @@ def write_study(study, out_dir) -> Path:
                f"base case {study['base_case']} sha256 {study['base_case_sha256']}"])
     atomic_write_text(out_dir / f"{stem}.md", study_markdown(study))
     if study["param"] in TORQUE_PARAMS:
-        from .figures import write_torque_limit_figure
+        from ..report.figures import write_torque_limit_figure
 
         write_torque_limit_figure(study, out_dir / f"{stem}.png")
     return write_json(out_dir / f"{stem}.json", study)
@@ -373,8 +373,8 @@ def _parse_values(text):
 
 
 def _cmd(args):
-    from .casefile import load_case, resolve_case
-    from .cli_options import run_options
+    from ..cases.casefile import load_case, resolve_case
+    from ..cli.options import run_options
 
     base = load_case(resolve_case(args.case))
     if args.param not in PARAMS:
@@ -387,7 +387,7 @@ def _cmd(args):
     progress = False if args.no_progress else None  # the bar only on a terminal, as the sweep's
     if args.param == "noise_arcsec":
         # the Monte Carlo of the attitude-only laws: one batch per noise level
-        from .noise_study import noise_markdown, run_noise_study, write_noise_study
+        from .noise import noise_markdown, run_noise_study, write_noise_study
 
         study = run_noise_study(base, values, options, args.draws, progress=progress)
         path = write_noise_study(study, args.out)

@@ -2,7 +2,7 @@
 
 Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rates in body axes,
 drawn in deg/s and stored in the :class:`~solvers.core.case.Case` in rad/s (as a case file would give
-them, so :func:`benchmark.casefile.dump_case` round-trips them exactly).
+them, so :func:`benchmark.cases.casefile.dump_case` round-trips them exactly).
 """
 
 from __future__ import annotations

@@ -65,7 +65,7 @@ from solvers.core.actuator import ActuatorError
 from solvers.core.attitude import quat_from_rotvec, rotation_matrix
 from solvers.core.case import CaseError, check_body
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["Uncertainty", "Perturbation", "STANDARD_UNCERTAINTY", "STANDARD_DRAWS",
            "STANDARD_SEED", "draw_perturbation", "perturbed_case", "principal_axes", "describe",

@@ -70,7 +70,8 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 from solvers.core.case import QUATERNION_NORM_TOLERANCE, Case, CaseError, canonical_unit_quaternion
 from solvers.core.names import closest_name, unknown_name_message
 
-from .errors import InputError
+from ..errors import InputError
+from ..io import REPO_ROOT
 
 __all__ = [
     "load_case",
@@ -87,8 +88,7 @@ __all__ = [
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
 
-_REPO = Path(__file__).resolve().parent.parent
-_BUILTIN_DIR = _REPO / "cases"
+_BUILTIN_DIR = REPO_ROOT / "cases"
 
 # Key -> required?  Order is the order of the schema (and of dump_case).
 _TOP_KEYS = {"name": True, "description": False, "source": False, "body": True, "slew": True,
@@ -203,7 +203,7 @@ class TomlReader:
     """Checks parsed TOML values (``tomllib`` output) for one file; errors carry the file.
 
     The one reader of the project's TOML inputs: case files (:func:`case_from_dict`) and sweep
-    specs (:mod:`benchmark.sweep_spec`) subclass it, so a wrong type, an unknown key or a
+    specs (:mod:`benchmark.sweep.spec`) subclass it, so a wrong type, an unknown key or a
     missing one reads the same in both.
 
     Parameters
@@ -481,7 +481,7 @@ def dump_case(case: Case) -> str:
     ``load_case`` of the text gives a case with the same :attr:`Case.sha256`. Floats are written
     with ``repr`` (shortest round-tripping decimal); rates in deg/s, each the decimal (within a
     few ulp of ``degrees(w)``) that converts back to exactly ``w``. Cases read from files or made
-    by :mod:`benchmark.random_cases` round-trip exactly: their quaternions are fixed points of
+    by :mod:`benchmark.cases.random_cases` round-trip exactly: their quaternions are fixed points of
     normalisation (:func:`canonical_unit_quaternion`) and their rates come from degrees. A case
     built in code from raw quaternions or rad/s values may come back an ulp different, with
     another sha256; pass quaternions through :func:`canonical_unit_quaternion` and rates through

@@ -1,6 +1,6 @@
 """What the subcommands of ``slewbench`` share: the run options, the cache path, the help style.
 
-The subcommand modules (:mod:`benchmark.reproduce`, :mod:`benchmark.sensitivity`,
+The subcommand modules (:mod:`benchmark.studies.reproduce`, :mod:`benchmark.studies.sensitivity`,
 :mod:`benchmark.sweep`, :mod:`benchmark.perf`) import from here, never from
 :mod:`benchmark.cli`, which imports them: the dependency goes one way only.
 """
@@ -13,7 +13,7 @@ import re
 
 from solvers.laws import DEFAULT_LAWS, LAW_NAMES
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["default_cache_dir", "parse_laws", "parse_law_options", "add_law_options",
            "add_common", "run_options", "HelpFormatter", "plain_text"]
@@ -168,7 +168,7 @@ def run_options(args, flag=_flag):
     """
     from solvers.simulators.simulate import SimulationOptions
 
-    from .run import RunOptions
+    from ..run import RunOptions
 
     if args.noise_arcsec < 0:
         raise InputError(field=flag("noise_arcsec"), message="must be >= 0")

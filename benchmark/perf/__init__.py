@@ -6,13 +6,13 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
 ``batched_simulator``
     The per-case reference :func:`solvers.simulators.simulate.simulate` (DOP853, rtol 1e-10, atol 1e-12)
     against :func:`solvers.simulators.batch.simulate_batch` on seeded random cases
-    (:func:`benchmark.random_cases.random_cases`, T = 180 s, dt = 1 s), both laws. The
+    (:func:`benchmark.cases.random_cases.random_cases`, T = 180 s, dt = 1 s), both laws. The
     reference is timed on the first ``ref_cases`` cases and scaled per case; the batch runs all
     of them. Target: >= 100x per case, max relative J_M difference < 1e-8.
 ``optimum_built_once``
     :func:`solvers.optimal_control.optimum.solve_optimum` (LGR NLP built once per mesh with parameters; caches
     cleared first so its build time is included) against
-    :func:`benchmark.optimum_baseline.solve_optimum_baseline` (``casadi.Opti`` rebuilt per solve,
+    :func:`benchmark.perf.optimum_baseline.solve_optimum_baseline` (``casadi.Opti`` rebuilt per solve,
     MX, constants) on paper case 3, default :class:`~solvers.optimal_control.optimum.OptimumOptions`. Target:
     >= 5x, equal J* to 1e-9. Reports IPOPT iterations and the split of the wall time between
     building, NLP function evaluations (CasADi's ``t_wall_nlp_*`` statistics) and the rest of
@@ -29,10 +29,10 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
     1e-9, every status certified. The second line compares the family path with the per-case
     path at this release's settings, the part of the speed-up the family path alone gives.
 ``noise_study``
-    The noise study (:mod:`benchmark.noise_study`, no optimum) on paper case 1 at 10 arcsec:
+    The noise study (:mod:`benchmark.studies.noise`, no optimum) on paper case 1 at 10 arcsec:
     ``noise_draws`` seeded draws per law (lagrange, osculating-fd, osculating) as one batch,
     against the per-case reference path (:func:`solvers.simulators.simulate.simulate`, rtol
-    1e-10, one draw at a time, the path of :func:`benchmark.sensitivity.run_study`) on the
+    1e-10, one draw at a time, the path of :func:`benchmark.studies.sensitivity.run_study`) on the
     first ``noise_ref_draws`` draws (same seeds), scaled per draw. Target: >= 100x per draw,
     max relative J_M difference < 1e-8.
 ``contract_checks``
@@ -41,11 +41,11 @@ a target counts only if both gave the same answer (the ``max rel diff`` of every
     best of three alternating runs, J_M bit-identical; and the cost of each check per call.
     Target: at most 5 % slower.
 ``robustness``
-    The robustness study (:mod:`benchmark.robustness`) of ``robustness_case`` (paper-1) with
+    The robustness study (:mod:`benchmark.studies.robustness`) of ``robustness_case`` (paper-1) with
     lagrange, osculating and osculating-fd, ``robustness_draws`` seeded draws at 5 % inertia
     error and 10 arcsec noise, with the certified optimum and the matched gap per draw: the
     batched study on ``robustness_workers`` local processes (draws in batches of
-    :data:`benchmark.robustness.DRAWS_PER_PART`, wall time from start to written tables, the
+    :data:`benchmark.studies.robustness.DRAWS_PER_PART`, wall time from start to written tables, the
     optimum read from the cache, solved first if missing) against the same work one draw at
     a time in one process (each draw alone through the batched simulator and its matched
     re-solve) on the first ``robustness_ref_draws`` draws, scaled to all. Target: the batched
@@ -128,7 +128,7 @@ def bench_simulator(cfg, emit):
     from solvers.simulators.batch import simulate_batch
     from solvers.simulators.simulate import SimulationOptions, simulate
 
-    from .random_cases import random_cases
+    from ..cases.random_cases import random_cases
 
     n, n_ref = cfg["sim_cases"], cfg["ref_cases"]
     cases = random_cases(n, seed=0, duration=cfg["duration"], sample_period=1.0)
@@ -229,7 +229,7 @@ def bench_contract_checks(cfg, emit):
     from solvers.laws import resolve_law
     from solvers.simulators.loop import GuardedLaw
 
-    from .random_cases import random_cases
+    from ..cases.random_cases import random_cases
 
     n = cfg["contract_cases"]
     cases = random_cases(n, seed=1, duration=cfg["duration"], sample_period=1.0)
@@ -364,9 +364,9 @@ def bench_noise_study(cfg, emit):
 
     from solvers.simulators.simulate import SimulationOptions, simulate
 
-    from .casefile import load_case, resolve_case
-    from .noise_study import NOISE_LAWS, run_noise_study
-    from .run import RunOptions
+    from ..cases.casefile import load_case, resolve_case
+    from ..studies.noise import NOISE_LAWS, run_noise_study
+    from ..run import RunOptions
 
     case = load_case(resolve_case("paper-1"))
     n, n_ref, noise = cfg["noise_draws"], cfg["noise_ref_draws"], 10.0
@@ -400,11 +400,11 @@ def bench_robustness(cfg, emit):
     from solvers.optimal_control.optimum import OptimumOptions
     from solvers.simulators.loop import SimulationOptions
 
-    from .casefile import load_case, resolve_case
-    from .cli_options import default_cache_dir
-    from .robustness import DEFAULT_LAWS, evaluate_part, plan_parts, run_robustness
-    from .sweep.executors import LocalExecutor
-    from .uncertainty import Uncertainty
+    from ..cases.casefile import load_case, resolve_case
+    from ..cli.options import default_cache_dir
+    from ..studies.robustness import DEFAULT_LAWS, evaluate_part, plan_parts, run_robustness
+    from ..sweep.executors import LocalExecutor
+    from ..studies.uncertainty import Uncertainty
 
     case = load_case(resolve_case(cfg["robustness_case"]))
     laws = resolve_laws(DEFAULT_LAWS.split(","))
@@ -415,7 +415,7 @@ def bench_robustness(cfg, emit):
     cache = default_cache_dir()
     optimum = None
     if options is not None:  # solved (or read) before the clocks start: both sides share it
-        from .optimum_cache import cached_optimum
+        from ..optimum_cache import cached_optimum
 
         optimum = cached_optimum(case, options, cache)
     with tempfile.TemporaryDirectory() as tmp:
@@ -450,9 +450,9 @@ def bench_robustness(cfg, emit):
 
 def bench_optimum(cfg, emit):
     from solvers.optimal_control.optimum import OptimumOptions
-    from benchmark.optimum_baseline import solve_optimum_baseline
+    from benchmark.perf.optimum_baseline import solve_optimum_baseline
 
-    from .casefile import load_case, resolve_case
+    from ..cases.casefile import load_case, resolve_case
 
     case = load_case(resolve_case(cfg["optimum_case"]))
     options = OptimumOptions(**cfg["optimum_options"])
@@ -506,8 +506,8 @@ def _family_inputs(cases, laws=("lagrange", "osculating")):
     the batched simulator (outside both timings)."""
     from solvers.simulators.simulate import SimulationOptions
 
-    from .run import family_starts
-    from .sweep import simulate_laws
+    from ..run import family_starts
+    from ..sweep import simulate_laws
 
     sims = {law: simulate_laws(cases, law, SimulationOptions(), histories=True) for law in laws}
     return family_starts(sims, len(cases), laws)
@@ -552,7 +552,7 @@ def _compare_optima(cases, reference, other):
 def bench_sweep_optimum(cfg, emit):
     """Certified optima of a seeded family: the per-case path against the family path.
 
-    The same ``cfg["family_cases"]`` random cases (:func:`benchmark.random_cases.random_cases`,
+    The same ``cfg["family_cases"]`` random cases (:func:`benchmark.cases.random_cases.random_cases`,
     seed ``cfg["family_seed"]``, 60 s slews), each with its own optimum and the matched optimum
     of each law, solved three ways, NLP caches cleared before each:
 
@@ -582,7 +582,7 @@ def bench_sweep_optimum(cfg, emit):
 
     from solvers.optimal_control.optimum import OptimumOptions, solve_optimum_family
 
-    from .random_cases import random_cases
+    from ..cases.random_cases import random_cases
 
     cases = random_cases(cfg["family_cases"], cfg["family_seed"], duration=60.0,
                          sample_period=1.0)
@@ -667,7 +667,7 @@ def bench_mesh_scaling(cfg, emit, case, options):
 def bench_case_scaling(cfg, emit):
     from solvers.simulators.batch import simulate_batch
 
-    from .random_cases import random_cases
+    from ..cases.random_cases import random_cases
 
     cases = random_cases(max(max(cfg["sweep_sizes"]), max(cfg["worker_cases"])), seed=1,
                          duration=cfg["duration"])
@@ -727,7 +727,7 @@ def peak_kib():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 
 
-from benchmark.random_cases import random_cases
+from benchmark.cases.random_cases import random_cases
 from solvers.simulators.batch import simulate_batch
 n, duration = int(sys.argv[1]), float(sys.argv[2])
 before = peak_kib()
@@ -747,7 +747,9 @@ print(json.dumps({"n_cases": n, "rss_after_imports_kib": before, "rss_after_case
 
 
 def bench_memory(cfg, emit):
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    from ..io import REPO_ROOT
+
+    root = str(REPO_ROOT)
     env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.run([sys.executable, "-c", _MEMORY_SCRIPT, str(cfg["memory_cases"]),
                            str(cfg["duration"])], capture_output=True, text=True, env=env,
@@ -788,7 +790,7 @@ def bench_nmpc_update(cfg, emit):
     from solvers.optimal_control.receding import RecedingNLP
     from solvers.simulators.simulate import simulate
 
-    from .casefile import load_case, resolve_case
+    from ..cases.casefile import load_case, resolve_case
 
     case = load_case(resolve_case(cfg["nmpc_case"]))
     law = NMPCLaw(case, intervals=cfg["nmpc_intervals"])
@@ -845,7 +847,7 @@ def bench_nmpc_update(cfg, emit):
 # ---------------------------------------------------------------------------------------------
 def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     """Run every target (or those named in ``only``), print one line each, write ``out``."""
-    from .io import provenance, write_json
+    from ..io import provenance, write_json
 
     cfg = QUICK if quick else FULL
     report = {"benchmark": "slewbench perf", "quick": bool(quick), "config": cfg,
@@ -866,7 +868,7 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     if want("optimum") or want("mesh"):
         from solvers.optimal_control.optimum import OptimumOptions
 
-        from .casefile import load_case, resolve_case
+        from ..cases.casefile import load_case, resolve_case
 
         if want("optimum"):
             case, options = bench_optimum(cfg, emit)
@@ -915,7 +917,7 @@ def _cmd(args) -> int:
         only = {s.strip() for s in args.only.split(",") if s.strip()}
         unknown = only - set(_TARGETS)
         if unknown:
-            from .errors import InputError
+            from ..errors import InputError
 
             raise InputError(field="--only", message=f"unknown target(s) {sorted(unknown)}; "
                                                      f"valid: {', '.join(_TARGETS)}")
@@ -950,6 +952,3 @@ def main(argv=None) -> int:
         print("interrupted", file=sys.stderr)
         return 130
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

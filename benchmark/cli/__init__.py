@@ -14,16 +14,16 @@ from pathlib import Path
 from solvers.core.case import CaseError
 from solvers.laws import LawSpecError
 
-from .cli_options import HelpFormatter, add_common, run_options
-from .errors import InputError
+from .options import HelpFormatter, add_common, run_options
+from ..errors import InputError
 
 __all__ = ["main"]
 
 
 def _cmd_run(args):
-    from .casefile import load_case, resolve_case
-    from .run import run_case, write_run
-    from .tables import format_text
+    from ..cases.casefile import load_case, resolve_case
+    from ..run import run_case, write_run
+    from ..report.tables import format_text
 
     cases = [load_case(resolve_case(arg)) for arg in args.cases]
     names = [c.name for c in cases]
@@ -62,7 +62,7 @@ def build_parser():
     run.set_defaults(func=_cmd_run)
     # Further subcommands live in their own modules, each with add_parser(subparsers, common)
     # that registers itself and sets ``func``; ``common`` adds the shared options. They take
-    # what they share from benchmark.cli_options, never from this module (no import cycle).
+    # what they share from benchmark.cli.options, never from this module (no import cycle).
     import importlib
 
     for module in _SUBCOMMAND_MODULES:
@@ -78,8 +78,8 @@ def build_parser():
     return parser
 
 
-_SUBCOMMAND_MODULES = ("benchmark.reproduce", "benchmark.sensitivity", "benchmark.sweep",
-                       "benchmark.leaderboard", "benchmark.perf", "benchmark.robustness")
+_SUBCOMMAND_MODULES = ("benchmark.studies.reproduce", "benchmark.studies.sensitivity", "benchmark.sweep",
+                       "benchmark.studies.leaderboard", "benchmark.perf", "benchmark.studies.robustness")
 
 
 def main(argv=None) -> int:

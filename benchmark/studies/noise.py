@@ -40,8 +40,8 @@ import numpy as np
 from solvers.core.attitude import quat_conjugate, quat_multiply, rotvec_from_quat
 from solvers.core.gap import cost_floor, relative_gap
 
-from .errors import InputError
-from .io import atomic_write_text, provenance, write_csv, write_json
+from ..errors import InputError
+from ..io import atomic_write_text, provenance, write_csv, write_json
 
 __all__ = ["NOISE_LAWS", "NOISE_METRICS", "summarize", "terminal_deviation", "run_noise_study",
            "exact_matched_J", "write_noise_study", "noise_markdown", "noise_figure",
@@ -85,7 +85,7 @@ def exact_matched_J(case, optimum, q_T, w_T):
 
 
 def progress_bar(total, desc, progress=None, unit="run"):
-    """The progress bar of this study and of :func:`benchmark.sensitivity.run_study`: tqdm on
+    """The progress bar of this study and of :func:`benchmark.studies.sensitivity.run_study`: tqdm on
     stderr, with the rule and settings of the sweep's bar
     (:func:`benchmark.sweep.orchestrate.run_sweep`): ``progress`` True shows it, False hides it,
     None shows it only when stderr is a terminal. tqdm's remaining-time estimate is from the
@@ -124,7 +124,7 @@ def run_noise_study(base, values, options, draws, laws=NOISE_LAWS, progress=None
     if options.optimum is not None:
         from solvers.optimal_control.optimum_sensitivity import optimum_sensitivity
 
-        from .optimum_cache import cached_optimum
+        from ..optimum_cache import cached_optimum
 
         optimum = cached_optimum(base, options.optimum, options.cache_dir)
         if optimum.status == "certified":
@@ -289,7 +289,7 @@ def write_noise_study(study, out_dir, figure=True):
 def _save_figure(study, path):
     import io
 
-    from .io import atomic_write_bytes
+    from ..io import atomic_write_bytes
 
     fig, plt = noise_figure(study)
     buffer = io.BytesIO()

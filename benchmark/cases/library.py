@@ -7,8 +7,8 @@ momentum bias in N m s, times in s, costs J = integral M.M dt in N^2 m^2 s.
 What is in ``cases/library/``
 -----------------------------
 ``<name>.toml``
-    One case file per slew (the schema of :mod:`benchmark.casefile`, written by
-    :func:`benchmark.casefile.dump_case`). The description starts with the case's category in
+    One case file per slew (the schema of :mod:`benchmark.cases.casefile`, written by
+    :func:`benchmark.cases.casefile.dump_case`). The description starts with the case's category in
     brackets.
 ``reference.csv`` and ``reference.json``
     One row per case (columns in :data:`REFERENCE_COLUMNS`): its category and features, the
@@ -18,10 +18,10 @@ What is in ``cases/library/``
     the code version that produced the row. ``reference.json`` also holds the generator seed,
     the optimum options, the meaning of every column and each case's list of local optima.
 
-The cases are drawn once by :func:`library_cases` (seeded; :mod:`benchmark.random_cases`
+The cases are drawn once by :func:`library_cases` (seeded; :mod:`benchmark.cases.random_cases`
 draws the attitudes, rates, biases and asymmetric bodies; the body shapes are those of
-:data:`benchmark.stress_cases.SHAPES`) and then frozen: ``python -m benchmark.library
-generate`` rewrites the files, ``python -m benchmark.library check`` verifies that the
+:data:`benchmark.cases.stress_cases.SHAPES`) and then frozen: ``python -m benchmark.cases.library
+generate`` rewrites the files, ``python -m benchmark.cases.library check`` verifies that the
 generator still reproduces every value of them (no solve): strings and integers exactly, floats
 to :data:`CHECK_RTOL` relative, since their last digits depend on the numpy/scipy build
 (:func:`compare_case_files`). The library changes only with a new version number.
@@ -60,7 +60,8 @@ from solvers.core.attitude import (nearest_branch, quat_conjugate, quat_from_rot
 from solvers.core.case import Case
 
 from .casefile import dump_case, load_case
-from .errors import InputError
+from ..errors import InputError
+from ..io import REPO_ROOT
 from .random_cases import random_case
 from .stress_cases import SHAPES, eigen_axis_cost
 
@@ -71,7 +72,7 @@ __all__ = ["LIBRARY_NAME", "LIBRARY_DIR", "GENERATOR_SEED", "CATEGORIES", "REFER
            "load_library", "closed_form_J", "main"]
 
 LIBRARY_NAME = "slewbench library v1"
-LIBRARY_DIR = Path(__file__).resolve().parent.parent / "cases" / "library"
+LIBRARY_DIR = REPO_ROOT / "cases" / "library"
 #: Seed of :func:`library_cases`; category k, member i draws from SeedSequence(seed + k, (i,)).
 GENERATOR_SEED = 20261213
 CASES_PER_CATEGORY = 8
@@ -263,7 +264,7 @@ def library_cases() -> list[LibraryCase]:
     """Every member of slewbench library v1, in table order (deterministic, seeded).
 
     Category ``k`` (the position in :data:`CATEGORIES`), member ``i`` draws its attitudes,
-    rates and bias with :func:`benchmark.random_cases.random_case` of seed
+    rates and bias with :func:`benchmark.cases.random_cases.random_case` of seed
     ``GENERATOR_SEED + k`` and index ``i``, and its body scale (and near-flat ratio) from
     ``default_rng(SeedSequence(GENERATOR_SEED, spawn_key=(k, i)))``. Moments are rounded to
     0.1 kg m^2.
@@ -352,7 +353,7 @@ def case_files(members=None) -> dict:
     Returns
     -------
     dict
-        ``{"<name>.toml": bytes}`` (UTF-8 text of :func:`benchmark.casefile.dump_case`).
+        ``{"<name>.toml": bytes}`` (UTF-8 text of :func:`benchmark.cases.casefile.dump_case`).
     """
     members = library_cases() if members is None else members
     return {f"{m.case.name}.toml": dump_case(m.case).encode("utf-8") for m in members}
@@ -478,7 +479,7 @@ def write_library(directory=None, progress=True) -> list[dict]:
     """
     from solvers.optimal_control.optimum import solve_optimum
 
-    from .io import atomic_write_bytes, atomic_write_text, provenance, write_json
+    from ..io import atomic_write_bytes, atomic_write_text, provenance, write_json
 
     directory = Path(directory or LIBRARY_DIR)
     members = library_cases()
@@ -835,8 +836,8 @@ def load_library(directory=None, names=None) -> list[LibraryEntry]:
 
 # ---------------------------------------------------------------------------------------------
 def main(argv=None) -> int:
-    """``python -m benchmark.library generate|check [--dir DIR]``."""
-    parser = argparse.ArgumentParser(prog="python -m benchmark.library",
+    """``python -m benchmark.cases.library generate|check [--dir DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m benchmark.cases.library",
                                      description=f"Generate or check {LIBRARY_NAME}.")
     parser.add_argument("action", choices=("generate", "check"),
                         help="generate: write the case files and solve the reference table; "

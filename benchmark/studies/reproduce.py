@@ -7,25 +7,25 @@ optimum (:func:`benchmark.run.run_case`) and writes into DIR
   least-curvature audit, the analytic sensitivities and the optimum's parametric sensitivities,
   with code version, case hashes and solver options;
 * ``table.md``, ``table.csv``, ``table.tex`` -- cases x {lagrange, osculating, optimum}: J_M,
-  gap, gap_matched, Jr, peak torque, terminal errors (:mod:`benchmark.tables`; LaTeX uses
+  gap, gap_matched, Jr, peak torque, terminal errors (:mod:`benchmark.report.tables`; LaTeX uses
   booktabs rules);
 * ``sensitivity_lambda.{csv,md}`` -- the scaled sensitivities of Eqs 60-62 on a lambda grid;
 * ``sensitivity_dt.{csv,md,json}`` -- the default empirical study: dt on paper-1
-  (:mod:`benchmark.sensitivity`);
+  (:mod:`benchmark.studies.sensitivity`);
 * ``optimum_sensitivity.{json,md}`` -- dJ*/dp of the optimum for paper-1
   (:mod:`solvers.optimal_control.optimum_sensitivity`);
 * ``figures/figNN_*.png`` (and ``.pdf`` unless ``--no-pdf``) -- Figs 3-13
-  (:mod:`benchmark.figures`);
+  (:mod:`benchmark.report.figures`);
 * ``REPORT.md`` -- every quantitative claim of the paper beside our measured value and a
   verdict, the errata and the interpretation choices.
 
 * ``dt_convergence.{csv,md}`` -- Lagrange against osculating for dt = 2 ... 0.05 s on every case
-  (:func:`benchmark.paper_studies.dt_convergence`); the Figs 9-10 readings study and the further
-  findings go into ``summary.json`` and REPORT.md (:mod:`benchmark.paper_studies`).
+  (:func:`benchmark.studies.paper.dt_convergence`); the Figs 9-10 readings study and the further
+  findings go into ``summary.json`` and REPORT.md (:mod:`benchmark.studies.paper`).
 
 Every file is written atomically. Conventions: ``docs/conventions.md`` (angles in deg, rates
 deg/s, J_M in N^2 m^2 s, no 1/2 factor); errata and interpretation choices come from
-:mod:`benchmark.paper_notes`.
+:mod:`benchmark.report.paper_notes`.
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .io import atomic_write_text, json_safe, provenance, write_csv, write_json
-from .tables import format_markdown
+from ..errors import InputError
+from ..io import atomic_write_text, json_safe, provenance, write_csv, write_json
+from ..report.tables import format_markdown
 
 __all__ = ["reproduce", "add_parser", "PAPER_CASES", "measure_claims", "table_csv_rows"]
 
@@ -50,7 +50,7 @@ DEFAULT_DT_VALUES = (0.25, 0.5, 1.0, 2.0)
 
 def table_csv_rows(summary):
     """Header and raw (unformatted) rows of the paper table, from a run summary."""
-    from .tables import COLUMNS, summary_rows
+    from ..report.tables import COLUMNS, summary_rows
 
     keys = [k for k, _, _ in COLUMNS]
     return keys, [[r.get(k) for k in keys] for r in summary_rows(summary)]
@@ -83,7 +83,7 @@ def measure_claims(outcomes, audits, convergence=None, rate_study=None, findings
     Every verdict is one of :data:`VERDICTS`; ``note`` says why when it is not plain."""
     from solvers.core.sensitivity import scaled_sensitivities
 
-    from .figures import _error_with_coast, _jr
+    from ..report.figures import _error_with_coast, _jr
 
     claims = []
 
@@ -286,10 +286,10 @@ def measure_claims(outcomes, audits, convergence=None, rate_study=None, findings
 
 
 def _paper_studies(outcomes, convergence, say):
-    """The studies of :mod:`benchmark.paper_studies` on the cases that ran (None when absent)."""
+    """The studies of :mod:`benchmark.studies.paper` on the cases that ran (None when absent)."""
     from solvers.simulators.batch import simulate_batch
 
-    from .paper_studies import (dt_convergence, rate_error_study, rate_error_verdict,
+    from .paper import (dt_convergence, rate_error_study, rate_error_verdict,
                                 terminal_findings, torque_breakdown)
 
     out = {"rate": None, "rate_case2": None, "rate_verdict": None, "convergence": None}
@@ -322,7 +322,7 @@ def _paper_studies(outcomes, convergence, say):
 
 
 def _convergence_markdown(conv):
-    from .paper_studies import QUANTITIES
+    from .paper import QUANTITIES
 
     lines = ["Largest difference over [0, T] between the Lagrange and the osculating law "
              "(osculating reference at the smallest dt; batched simulator).", "",
@@ -398,8 +398,8 @@ def _findings_markdown(findings, breakdown):
 
 
 def report_markdown(summary, claims, audits, dt_study, opt_sens, figures, studies=None) -> str:
-    from .figures import caption
-    from .paper_notes import render
+    from ..report.figures import caption
+    from ..report.paper_notes import render
 
     studies = studies or {}
     lines = ["# Reproduction of Tanygin, 'Closed-loop near-optimal slew control using "
@@ -468,9 +468,9 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     """Run everything (see the module docstring); returns the summary dict that was written."""
     from solvers.core.sensitivity import SENSITIVITY_NAMES, sensitivity_table
 
-    from .casefile import load_case, resolve_case
-    from .run import run_case
-    from .tables import format_latex
+    from ..cases.casefile import load_case, resolve_case
+    from ..run import run_case
+    from ..report.tables import format_latex
 
     say = progress or (lambda s: None)
     out_dir = Path(out_dir)
@@ -523,7 +523,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
                                        "verdict": studies["rate_verdict"]}
     conv = studies["convergence"]
     if conv is not None:
-        from .paper_studies import QUANTITIES
+        from .paper import QUANTITIES
 
         summary["dt_convergence"] = {"rows": conv["rows"], "orders": conv["orders"]}
         keys = ["case", "dt", "lagrange_status", "osculating_status", *QUANTITIES,
@@ -554,7 +554,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
 
     fig_paths = []
     if figures:
-        from .figures import make_figures
+        from ..report.figures import make_figures
 
         say("figures ...")
         fig_paths = [str(p.relative_to(out_dir)) for p in
@@ -579,7 +579,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
 
 
 def _cmd(args):
-    from .cli_options import run_options
+    from ..cli.options import run_options
 
     if args.dpi <= 0:
         raise InputError("must be > 0", field="--dpi")
@@ -590,7 +590,7 @@ def _cmd(args):
     summary = reproduce(args.out, options, cases=cases, pdf=not args.no_pdf, dpi=args.dpi,
                         dt_study=not args.no_study, figures=not args.no_figures,
                         progress=lambda s: print(s, file=sys.stderr, flush=True))
-    from .tables import format_text
+    from ..report.tables import format_text
 
     print(format_text(summary))
     for c in summary["claims"]:
