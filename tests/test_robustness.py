@@ -149,7 +149,7 @@ def test_statistics_and_the_completion_rule():
 
 
 def test_resume_reuses_parts_and_gives_the_same_numbers(tmp_path, monkeypatch):
-    import benchmark.studies.robustness as rb
+    import benchmark.studies.robustness.parts as rb
 
     monkeypatch.setattr(rb, "DRAWS_PER_PART", 2)
     cases = [short_case(), short_case("other", inertia=[25.0, 20.0, 18.0])]

@@ -324,7 +324,7 @@ def robust_leaderboard_command(args, entries, laws, executor, directory):
     int
         The exit status.
     """
-    from .robustness import _Terminated
+    from ..sweep.orchestrate import Terminated
 
     if args.uncertainty not in UNCERTAINTY_SETS:
         raise InputError(f"unknown set {args.uncertainty!r}; known: "
@@ -336,7 +336,7 @@ def robust_leaderboard_command(args, entries, laws, executor, directory):
                                        progress=False if args.no_progress else None,
                                        retry_failed=args.retry_failed, library_dir=directory,
                                        name=args.uncertainty)
-    except _Terminated:
+    except Terminated:
         print("terminated", file=sys.stderr)
         return 143
     print(ranking_markdown(board))
