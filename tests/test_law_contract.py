@@ -638,7 +638,7 @@ def test_a_broken_plugin_is_skipped_with_one_warning_unless_named(tmp_path, monk
 
 def test_the_leaderboard_default_laws_skip_a_broken_plugin(tmp_path, monkeypatch, capsys):
     _install_broken_plugin(tmp_path, monkeypatch)
-    import benchmark.studies.leaderboard as leaderboard
+    import benchmark.studies.leaderboard.command as leaderboard
 
     seen = {}
 

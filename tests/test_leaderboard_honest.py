@@ -115,12 +115,12 @@ def test_no_adversary_outranks_a_law_that_completes(tmp_path, capsys):
 
 
 def test_ranking_is_completion_then_median_gap():
-    from benchmark.studies.leaderboard import _rank_key
+    from benchmark.studies.leaderboard import rank_key
 
     def g(law, completion, median):
         return {"law": law, "completion": completion, "gap": {"median": median}}
 
     groups = [g("cheap-but-misses", 0.5, -0.9), g("complete-costly", 1.0, 0.5),
               g("complete-cheap", 1.0, 0.1), g("nothing", 0.0, None)]
-    assert [x["law"] for x in sorted(groups, key=_rank_key)] == [
+    assert [x["law"] for x in sorted(groups, key=rank_key)] == [
         "complete-cheap", "complete-costly", "cheap-but-misses", "nothing"]

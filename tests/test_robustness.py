@@ -247,11 +247,11 @@ def test_command_errors_are_one_line(tmp_path, capsys):
 
 def test_robust_leaderboard_ranks_by_completion_then_p90(tmp_path):
     from benchmark.cases.library import load_library
-    from benchmark.studies.robust_leaderboard import _rank_key, run_robust_leaderboard
+    from benchmark.studies.leaderboard.robust import rank_key, run_robust_leaderboard
 
     groups = [{"completion": 0.9, "gap": {"p90": 0.01}}, {"completion": 1.0, "gap": {"p90": 0.5}},
               {"completion": 1.0, "gap": {"p90": 0.1}}, {"completion": 1.0, "gap": {"p90": None}}]
-    assert [groups.index(g) for g in sorted(groups, key=_rank_key)] == [2, 1, 3, 0]
+    assert [groups.index(g) for g in sorted(groups, key=rank_key)] == [2, 1, 3, 0]
     entries = load_library(names=["lib-analytic-principal-02"])
     board = run_robust_leaderboard(entries, ["lagrange"], tmp_path, draws=2,
                                    executor=LocalExecutor(1), progress=False)

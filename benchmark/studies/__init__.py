@@ -7,6 +7,7 @@
 - :mod:`~benchmark.studies.reproduce`: the paper's reproduction (``slewbench reproduce``);
 - :mod:`~benchmark.studies.uncertainty` and :mod:`~benchmark.studies.robustness`: the laws
   when they do not know the body (``slewbench robustness``);
-- :mod:`~benchmark.studies.leaderboard` and :mod:`~benchmark.studies.robust_leaderboard`: the
-  laws ranked over the case library (``slewbench leaderboard``).
+- :mod:`~benchmark.studies.claims`: the paper's claims measured, with their verdicts;
+- :mod:`~benchmark.studies.leaderboard`: the laws ranked over the case library, nominal and
+  under uncertainty (``slewbench leaderboard``).
 """

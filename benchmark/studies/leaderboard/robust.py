@@ -27,9 +27,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import InputError
+from ...errors import InputError
+from ...report.leaderboard_tables import (category_sections, completion_then_gap, grouped_rows,
+                                         pct, per_case_table, ranking_table, sci, write_board)
 
 __all__ = ["run_robust_leaderboard", "robust_tables", "robust_leaderboard_command",
+           "rank_key", "ranking_markdown",
            "UNITS_PER_PART", "OUTPUT_FILES", "UNCERTAINTY_SETS"]
 
 #: (case, draw) runs per batch of the robust leaderboard.
@@ -39,7 +42,7 @@ _TERMINAL = ("err_T_deg", "rate_err_T_deg_s")
 
 
 def _sets():
-    from .uncertainty import STANDARD_DRAWS, STANDARD_SEED, STANDARD_UNCERTAINTY
+    from ..uncertainty import STANDARD_DRAWS, STANDARD_SEED, STANDARD_UNCERTAINTY
 
     return {"standard": (STANDARD_UNCERTAINTY, STANDARD_DRAWS, STANDARD_SEED)}
 
@@ -85,10 +88,10 @@ def run_robust_leaderboard(entries, laws, out_dir, *, uncertainty=None, draws=No
     from solvers.laws import resolve_laws
     from solvers.simulators.loop import SimulationOptions
 
-    from ..io import provenance
-    from ..cases.library import LIBRARY_NAME
-    from .robustness import collect, plan_parts, run_parts
-    from ..sweep.worker import simulator_id
+    from ...io import provenance
+    from ...cases.library import LIBRARY_NAME
+    from ..robustness import collect, plan_parts, run_parts
+    from ...sweep.worker import simulator_id
 
     standard, standard_draws, standard_seed = _sets()["standard"]
     uncertainty = uncertainty or standard
@@ -146,7 +149,7 @@ def robust_tables(entries, laws, records, draws) -> dict:
     from solvers.core.completion import completion_rule
     from solvers.core.gap import cost_floor
 
-    from .robustness import statistics, summarize_draws
+    from ..robustness import statistics, summarize_draws
 
     per_case, complete = {}, True
     for e in entries:
@@ -176,7 +179,7 @@ def robust_tables(entries, laws, records, draws) -> dict:
         return out
 
     names = {e.case.name for e in entries}
-    ranking = sorted((group("all", names, law) for law in laws), key=_rank_key)
+    ranking = sorted((group("all", names, law) for law in laws), key=rank_key)
     categories = list(dict.fromkeys(e.category for e in entries))
     by_category = [group(c, {e.case.name for e in entries if e.category == c}, law)
                    for c in categories for law in laws]
@@ -196,18 +199,20 @@ def robust_tables(entries, laws, records, draws) -> dict:
             "completion_rule": completion_rule(), "complete": complete}
 
 
-def _rank_key(group):
-    """Completion first (higher is better), then the p90 gap over completed runs."""
-    p90 = group["gap"]["p90"]
-    return (-(group["completion"] or 0.0), p90 is None, p90 if p90 is not None else 0.0)
+def rank_key(group):
+    """The ranking's sort key: completion first (higher is better), then the p90 gap over
+    completed runs.
 
+    Parameters
+    ----------
+    group : dict
+        One law's statistics over a set of cases (:func:`robust_tables`).
 
-def _pct(value):
-    return "" if value is None else f"{100.0 * value:+.3f}%"
-
-
-def _sci(value):
-    return "" if value is None else f"{value:.2g}"
+    Returns
+    -------
+    tuple
+    """
+    return completion_then_gap(group, "p90")
 
 
 _HEAD = ("| law | completed | failed | n/a | gap median | gap p90 | gap p99 | gap worst | "
@@ -218,23 +223,34 @@ _HEAD = ("| law | completed | failed | n/a | gap median | gap p90 | gap p99 | ga
 def _row(g, rank=None):
     cells = ([str(rank)] if rank is not None else []) + [
         f"`{g['law']}`", f"{g['completed']}/{g['runs']}", str(g["failures"]),
-        str(g["not_applicable"]), _pct(g["gap"]["median"]), _pct(g["gap"]["p90"]),
-        _pct(g["gap"]["p99"]), _pct(g["gap"]["worst"]), _sci(g["err_T_deg"]["p90"]),
-        _sci(g["err_T_deg"]["worst"]), _sci(g["rate_err_T_deg_s"]["p90"]),
-        _sci(g["rate_err_T_deg_s"]["worst"])]
+        str(g["not_applicable"]), pct(g["gap"]["median"]), pct(g["gap"]["p90"]),
+        pct(g["gap"]["p99"]), pct(g["gap"]["worst"]), sci(g["err_T_deg"]["p90"]),
+        sci(g["err_T_deg"]["worst"]), sci(g["rate_err_T_deg_s"]["p90"]),
+        sci(g["rate_err_T_deg_s"]["worst"])]
     return "| " + " | ".join(cells) + " |"
 
 
 def ranking_markdown(board) -> str:
-    """The ranked table of all cases (also printed by the command)."""
-    lines = ["| rank " + _HEAD, "|---" * 13 + "|"]
-    lines += [_row(g, k) for k, g in enumerate(board["ranking"], 1)]
-    return "\n".join(lines)
+    """The ranked table of all cases (also printed by the command).
+
+    Parameters
+    ----------
+    board : dict
+        leaderboard-robust.json's content.
+
+    Returns
+    -------
+    str
+    """
+    return ranking_table(_HEAD, board["ranking"], _row)
+
+
+def _case_cell(r):
+    return "" if r is None else (f"{r['completed']}/{r['draws']}: "
+                                 f"{pct(r['gap_median'])} / {pct(r['gap_p90'])}")
 
 
 def _markdown(board) -> str:
-    from ..cases.library import CATEGORIES
-
     u, lib, rule = board["uncertainty"], board["library"], board["completion_rule"]
     laws = [law["name"] for law in board["laws"]]
     lines = [f"# Robust leaderboard: {lib['library']}, uncertainty '{u['name']}'", "",
@@ -259,50 +275,32 @@ def _markdown(board) -> str:
              "no noise) is `results/leaderboard/leaderboard.md`.", "",
              "## All cases, ranked by completion, then p90 gap", "", ranking_markdown(board),
              "", "## By category", ""]
-    for category in dict.fromkeys(g["group"] for g in board["by_category"]):
-        lines += [f"### {category}", "", CATEGORIES.get(category, ""), "", _HEAD,
-                  "|---" * 12 + "|"]
-        lines += [_row(g) for g in sorted((g for g in board["by_category"]
-                                           if g["group"] == category), key=_rank_key)]
-        lines.append("")
+    lines += category_sections(board, _HEAD, _row, rank_key)
     lines += ["## Per case", "", "Per law: completed draws of the case, and the median / p90 "
-              "gap over them.", "",
-              "| case | category | J* | " + " | ".join(f"`{law}`" for law in laws) + " |",
-              "|---|---|---|" + "---|" * len(laws)]
-    for c in board["cases"]:
-        cells = []
-        for law in laws:
-            r = c["laws"].get(law)
-            cells.append("" if r is None else f"{r['completed']}/{r['draws']}: "
-                         f"{_pct(r['gap_median'])} / {_pct(r['gap_p90'])}")
-        lines.append(f"| {c['case']} | {c['category']} | {c['J_star']:.6g} | "
-                     + " | ".join(cells) + " |")
+              "gap over them.", ""]
+    lines += per_case_table(board, laws, _case_cell)
     return "\n".join(lines) + "\n"
 
 
 def _write(out, board):
-    from ..io import atomic_write_text, write_csv, write_json
-
     stats = ("gap", *_TERMINAL)
     columns = (["group_by", "group", "law", "cases", "runs", "completed", "completion",
                 "failures", "not_applicable"]
                + [f"{m}_{s}" for m in stats for s in ("n", "median", "p90", "p99", "worst")])
-    table = []
-    for by, groups in (("all", board["ranking"]), ("category", board["by_category"])):
-        for g in groups:
-            table.append([by, g["group"], g["law"], g["cases"], g["runs"], g["completed"],
-                          g["completion"], g["failures"], g["not_applicable"]]
-                         + [g[m][s] for m in stats for s in ("n", "median", "p90", "p99",
-                                                              "worst")])
+
+    def cells(g):
+        return ([g["cases"], g["runs"], g["completed"], g["completion"], g["failures"],
+                 g["not_applicable"]]
+                + [g[m][s] for m in stats for s in ("n", "median", "p90", "p99", "worst")])
+
     u = board["uncertainty"]
-    write_csv(out / "leaderboard-robust.csv", columns, table,
-              [f"slewbench {board['version']} git {board['git_commit']}",
-               f"uncertainty {u['name']}: {u['label']}; {u['draws']} draws per case, seed "
-               f"{u['seed']}",
-               f"reference sha256 {board['library']['reference_sha256']}",
-               "gaps as fractions over completed runs"])
-    write_json(out / "leaderboard-robust.json", board)
-    atomic_write_text(out / "leaderboard-robust.md", _markdown(board))
+    comments = [f"slewbench {board['version']} git {board['git_commit']}",
+                f"uncertainty {u['name']}: {u['label']}; {u['draws']} draws per case, seed "
+                f"{u['seed']}",
+                f"reference sha256 {board['library']['reference_sha256']}",
+                "gaps as fractions over completed runs"]
+    write_board(out, "leaderboard-robust", board, _markdown(board), columns,
+                grouped_rows(board, cells), comments)
 
 
 def robust_leaderboard_command(args, entries, laws, executor, directory):
@@ -324,7 +322,7 @@ def robust_leaderboard_command(args, entries, laws, executor, directory):
     int
         The exit status.
     """
-    from ..sweep.orchestrate import Terminated
+    from ...sweep.orchestrate import Terminated
 
     if args.uncertainty not in UNCERTAINTY_SETS:
         raise InputError(f"unknown set {args.uncertainty!r}; known: "

@@ -1,125 +1,21 @@
-"""``slewbench leaderboard``: every law over the case library, against the committed optima.
-
-Conventions: costs J = integral M.M dt over [0, T] in N^2 m^2 s; ``gap = (J_M - J*)/J*``
-(:func:`solvers.core.gap.relative_gap`, with the cost floor of :func:`solvers.core.gap.cost_floor`)
-as a fraction in the JSON and CSV files and in percent in the Markdown; terminal errors in deg
-and deg/s.
-
-What it does
-------------
-1. Reads the library (:func:`benchmark.cases.library.load_library`): every case file must hash to
-   the ``case_sha256`` of its reference row, and reference.csv and reference.json must agree;
-   otherwise it stops with one line naming reference.csv and the row's field (exit 2).
-2. Runs the laws on every case through the sweep machinery (:func:`benchmark.sweep.run_sweep`:
-   the batched simulator, local processes or Dask, one part file per case, a progress bar,
-   resumable after any interruption). The sweep's own files go to ``DIR/sweep/``.
-3. Takes J* from the reference table, not from a solve. ``--resolve-optimum`` makes the sweep
-   solve the optimum again and each law's *matched* optimum (the optimum to the terminal state
-   the law reached), which gives ``gap_matched`` and the re-solved J* beside the committed
-   one; without it ``gap_matched`` is not computed (a matched optimum is one certified solve
-   per law and case, a few seconds each).
-4. Writes ``DIR/leaderboard.md``, ``leaderboard.json`` and ``leaderboard.csv`` (atomically,
-   with the code version, the reference table's sha256, every case hash and the options):
-   per law, over all cases and per category, the median, 90th percentile and worst (largest)
-   ``gap`` and ``gap_matched`` and the number of failures (a law that diverged or raised).
-
-A negative gap is a law that spent less than J* because it missed the target state; its
-``gap_matched`` (with ``--resolve-optimum``) compares it with the optimum to the state it
-reached.
-"""
-
+"""The nominal leaderboard: every law over the library with the exact model, ranked by
+completion, then median gap (the package docstring says what it does and writes)."""
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
-from ..errors import InputError
+from ...errors import InputError
+from ...report.leaderboard_tables import (category_sections, completion_then_gap, grouped_rows,
+                                         pct, per_case_table, ranking_table, sci, write_board)
 
-__all__ = ["add_parser", "run_leaderboard", "leaderboard_tables", "OUTPUT_FILES"]
+__all__ = ["run_leaderboard", "leaderboard_tables", "law_costs", "rank_key", "ranking_markdown",
+           "OUTPUT_FILES"]
 
 OUTPUT_FILES = ("leaderboard.md", "leaderboard.json", "leaderboard.csv", "leaderboard.png")
 _METRICS = ("gap", "gap_matched")
 _TERMINAL = ("err_T_deg", "rate_err_T_deg_s")
 _CASE_COLUMNS = ("J_M", "err_T_deg", "err_T_next_deg", "rate_err_T_deg_s", "peak_torque")
-
-
-def add_parser(subparsers, add_common=None):
-    """Register ``slewbench leaderboard``."""
-    from ..sweep.command import add_execution_arguments
-
-    p = subparsers.add_parser(
-        "leaderboard", help="rank laws over the case library by their gap to the certified J*",
-        description="Run every law over slewbench library v1 (cases/library) or another "
-                    "library directory, take J* from its reference.csv and write "
-                    "leaderboard.md, leaderboard.json and leaderboard.csv under --out: per "
-                    "law the median, 90th percentile and worst gap and gap_matched and the "
-                    "failures, over all cases and per category. Rerun the same command to "
-                    "resume.")
-    from ..cli.options import add_law_options
-
-    add_law_options(p, None, "comma-separated laws (built-in names, entry-point names, "
-                             "module:Class or path/to/file.py:Class); default every registered "
-                             "law: the built-ins and the installed slewbench.laws plug-ins that "
-                             "load (one that does not is skipped with a warning)")
-    p.add_argument("--cases", default="library",
-                   help="'library' (cases/library, the default) or a directory holding case "
-                        "files and a reference.csv of the same columns")
-    p.add_argument("--only", default=None, metavar="NAMES",
-                   help="comma-separated case names: run only these cases of the library")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--resolve-optimum", action="store_true",
-                   help="solve J* again and each law's matched optimum (gives gap_matched; "
-                        "several certified solves per case)")
-    p.add_argument("--uncertainty", default=None, choices=("standard",),
-                   help="the robust view: every law over the library under the standard "
-                        "uncertainty (seeded draws of model, actuator and noise errors; "
-                        "benchmark.studies.robust_leaderboard, docs/robustness.md), ranked by "
-                        "completion, then p90 gap")
-    add_execution_arguments(p)  # --workers, --dask, --retry-failed, --no-progress, caches
-    p.set_defaults(func=_cmd_leaderboard)
-    return p
-
-
-def _cmd_leaderboard(args):
-    from solvers.laws import registered_laws
-
-    from ..cli.options import parse_laws
-    from ..cases.library import LIBRARY_DIR, load_library
-    from ..sweep.command import executor_from_args
-    from ..sweep.orchestrate import Terminated
-
-    laws = args.laws
-    if laws is None:  # every law that loads; a broken plug-in nobody named is only a warning
-        laws = registered_laws(on_broken=lambda m: print(f"warning: {m}", file=sys.stderr))
-    laws = parse_laws(laws, args.law_option)
-    directory = LIBRARY_DIR if args.cases == "library" else Path(args.cases)
-    if not directory.exists():
-        raise InputError(f"no such directory {args.cases!r} (give 'library' or a directory of "
-                         f"case files with a reference.csv)", field="--cases")
-    if not directory.is_dir():
-        raise InputError(f"{args.cases!r} is not a directory (give 'library' or a directory of "
-                         f"case files with a reference.csv)", field="--cases")
-    names = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
-    entries = load_library(directory, names)
-    executor, cache_dir = executor_from_args(args)
-    if args.uncertainty is not None:  # the robust view lives in benchmark.studies.robust_leaderboard
-        from .robust_leaderboard import robust_leaderboard_command
-
-        return robust_leaderboard_command(args, entries, laws, executor, directory)
-    try:
-        board = run_leaderboard(entries, laws, args.out, executor=executor,
-                                progress=False if args.no_progress else None,
-                                retry_failed=args.retry_failed,
-                                resolve_optimum=args.resolve_optimum, cache_dir=cache_dir,
-                                library_dir=directory)
-    except Terminated:
-        print("terminated", file=sys.stderr)
-        return 143
-    print(_ranking_markdown(board))
-    print(f"\n{board['done']} of {board['total']} cases, {board['failed']} failed")
-    print("wrote " + ", ".join(str(Path(args.out) / name) for name in OUTPUT_FILES))
-    return 0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -128,8 +24,8 @@ def _library_spec(entries, laws, options, library_dir):
     category (a :class:`benchmark.sweep.spec.SweepSpec` made in code, not read from TOML)."""
     import hashlib
 
-    from ..cases.library import LIBRARY_NAME
-    from ..sweep.spec import SweepCase, SweepSpec
+    from ...cases.library import LIBRARY_NAME
+    from ...sweep.spec import SweepCase, SweepSpec
 
     table = Path(library_dir) / "reference.csv"
     source = {"library": LIBRARY_NAME, "reference": str(table),
@@ -176,15 +72,15 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
     """
     from solvers.simulators.simulate import SimulationOptions
 
-    from ..io import provenance
-    from ..run import RunOptions
-    from ..sweep import run_sweep
+    from ...io import provenance
+    from ...run import RunOptions
+    from ...sweep import run_sweep
 
     if not entries:
         raise InputError("no cases to run", field="--only")
     optimum = None
     if resolve_optimum:
-        from ..cases.library import reference_options
+        from ...cases.library import reference_options
 
         optimum = reference_options()
     options = RunOptions(laws=laws, simulation=SimulationOptions(), optimum=optimum,
@@ -195,7 +91,7 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
     out = Path(out_dir)
     summary = run_sweep(spec, out / "sweep", executor=executor, progress=progress,
                         retry_failed=retry_failed, cache_dir=cache_dir)
-    from ..sweep import read_results_csv
+    from ...sweep import read_results_csv
 
     rows = read_results_csv(out / "sweep" / "results.csv")
     board = leaderboard_tables(entries, laws, rows, spec)
@@ -259,7 +155,7 @@ def law_costs(entries, laws):
 
 def _part_versions(parts_dir, entries, opt_hash):
     """The code versions that computed the cases' parts (a resumed run may span several)."""
-    from ..sweep.parts import part_key, part_path, read_part
+    from ...sweep.parts import part_key, part_path, read_part
 
     versions = set()
     for e in entries:
@@ -310,7 +206,7 @@ def leaderboard_tables(entries, laws, rows, spec) -> dict:
     from solvers.core.completion import completed, completion_rule
     from solvers.core.gap import cost_floor, relative_gap
 
-    from ..sweep.aggregates import summary_statistics
+    from ...sweep.aggregates import summary_statistics
 
     by_name = {e.case.name: e for e in entries}
     runs, cases = [], {}
@@ -357,7 +253,7 @@ def leaderboard_tables(entries, laws, rows, spec) -> dict:
 
     laws = list(laws)
     ranking = [group(runs, "all", law) for law in laws]
-    ranking.sort(key=_rank_key)
+    ranking.sort(key=rank_key)
     categories = list(dict.fromkeys(e.category for e in entries))
     by_category = [group([r for r in runs if r["category"] == c], c, law)
                    for c in categories for law in laws]
@@ -370,26 +266,23 @@ def leaderboard_tables(entries, laws, rows, spec) -> dict:
             "cases": [cases[e.case.name] for e in entries if e.case.name in cases]}
 
 
-def _rank_key(group):
-    """Completion rate first (higher is better), then the median gap over completed cases."""
-    median = group["gap"]["median"]
-    return (-(group["completion"] or 0.0), median is None, median if median is not None else 0.0)
+def rank_key(group):
+    """The ranking's sort key: completion rate first (higher is better), then the median gap
+    over completed cases.
+
+    Parameters
+    ----------
+    group : dict
+        One law's statistics over a set of cases (:func:`leaderboard_tables`).
+
+    Returns
+    -------
+    tuple
+    """
+    return completion_then_gap(group, "median")
 
 
 # ---------------------------------------------------------------------------------------------
-def _pct(value):
-    return "" if value is None else f"{100.0 * value:+.3f}%"
-
-
-def _stat_cells(group, metric):
-    s = group.get(metric) or {}
-    return [_pct(s.get("median")), _pct(s.get("p90")), _pct(s.get("worst"))]
-
-
-def _sci(value, unit=""):
-    return "" if value is None else f"{value:.2g}{unit}"
-
-
 def _cost_cell(law, costs):
     value = (costs.get(law) or {}).get("cpu_per_update_s")
     return "" if value is None else f"{value * 1e3:.3g} ms"
@@ -403,24 +296,38 @@ _TABLE_HEAD = ("| law | completed | failed | n/a | gap median | gap p90 | gap wo
 def _group_row(g, costs, rank=None):
     cells = ([str(rank)] if rank is not None else []) + [
         f"`{g['law']}`", f"{g['completed']}/{g['cases']}", str(g["failures"]),
-        str(g["not_applicable"]), *_stat_cells(g, "gap"), _pct(g["gap_matched"]["median"]),
-        _sci(g["err_T_deg"]["p90"]), _sci(g["err_T_deg"]["worst"]),
-        _sci(g["rate_err_T_deg_s"]["p90"]), _sci(g["rate_err_T_deg_s"]["worst"]),
+        str(g["not_applicable"]), pct(g["gap"]["median"]), pct(g["gap"]["p90"]),
+        pct(g["gap"]["worst"]), pct(g["gap_matched"]["median"]),
+        sci(g["err_T_deg"]["p90"]), sci(g["err_T_deg"]["worst"]),
+        sci(g["rate_err_T_deg_s"]["p90"]), sci(g["rate_err_T_deg_s"]["worst"]),
         _cost_cell(g["law"], costs)]
     return "| " + " | ".join(cells) + " |"
 
 
-def _ranking_markdown(board) -> str:
+def ranking_markdown(board) -> str:
+    """The ranked table of all cases (also printed by the command).
+
+    Parameters
+    ----------
+    board : dict
+        leaderboard.json's content.
+
+    Returns
+    -------
+    str
+    """
     costs = board.get("costs") or {}
-    lines = ["| rank " + _TABLE_HEAD, "|---" * 14 + "|"]
-    for k, g in enumerate(board["ranking"], 1):
-        lines.append(_group_row(g, costs, k))
-    return "\n".join(lines)
+    return ranking_table(_TABLE_HEAD, board["ranking"], lambda g, k: _group_row(g, costs, k))
+
+
+def _case_cell(r):
+    r = r or {}
+    if r.get("gap") is not None:
+        return pct(r["gap"]) + ("" if r.get("completed") else " (missed)")
+    return r.get("status") or ""
 
 
 def _markdown(board) -> str:
-    from ..cases.library import CATEGORIES
-
     lib = board["library"]
     laws = [entry["law"] for entry in board["laws"]]
     rule = board["completion_rule"]
@@ -460,28 +367,11 @@ def _markdown(board) -> str:
     if board.get("figure"):
         lines += [f"![gap against compute cost per law]({board['figure']})", ""]
     lines += ["## All cases, ranked by completion, then median gap", "",
-              _ranking_markdown(board), "", "## By category", ""]
-    for category in dict.fromkeys(g["group"] for g in board["by_category"]):
-        lines += [f"### {category}", "", CATEGORIES.get(category, ""), "",
-                  _TABLE_HEAD, "|---" * 13 + "|"]
-        rows = sorted((g for g in board["by_category"] if g["group"] == category),
-                      key=_rank_key)
-        lines += [_group_row(g, costs) for g in rows]
-        lines.append("")
+              ranking_markdown(board), "", "## By category", ""]
+    lines += category_sections(board, _TABLE_HEAD, lambda g: _group_row(g, costs), rank_key)
     lines += ["## Per case", "", "J* in N^2 m^2 s; gap per law, `(missed)` after a gap the "
-              "law did not complete, a status instead when it failed.", "",
-              "| case | category | J* | " + " | ".join(f"`{law}`" for law in laws) + " |",
-              "|---|---|---|" + "---|" * len(laws)]
-    for c in board["cases"]:
-        cells = []
-        for law in laws:
-            r = c["laws"].get(law, {})
-            if r.get("gap") is not None:
-                cells.append(_pct(r["gap"]) + ("" if r.get("completed") else " (missed)"))
-            else:
-                cells.append(r.get("status") or "")
-        lines.append(f"| {c['case']} | {c['category']} | {c['J_star']:.6g} | "
-                     + " | ".join(cells) + " |")
+              "law did not complete, a status instead when it failed.", ""]
+    lines += per_case_table(board, laws, _case_cell)
     return "\n".join(lines) + "\n"
 
 
@@ -497,30 +387,27 @@ _GROUP_COLUMNS = ("cases", "completed", "completion", "failures", "not_applicabl
 
 
 def _write(out, board):
-    from ..io import atomic_write_text, write_csv, write_json
+    from ...report.figures import pareto_figure, save_png
 
     stats = _METRICS + _TERMINAL
     columns = (["group_by", "group", "law", *_GROUP_COLUMNS]
                + [f"{m}_{s}" for m in stats for s in ("n", "median", "p90", "worst")]
                + ["cpu_per_update_s", "cpu_setup_s"])
     costs = board.get("costs") or {}
-    table = []
-    for by, groups in (("all", board["ranking"]), ("category", board["by_category"])):
-        for g in groups:
-            cost = costs.get(g["law"]) or {}
-            table.append([by, g["group"], g["law"], *(g[c] for c in _GROUP_COLUMNS)] + [
-                (g.get(m) or {}).get(s) for m in stats for s in ("n", "median", "p90",
-                                                                  "worst")]
+
+    def cells(g):
+        cost = costs.get(g["law"]) or {}
+        return ([g[c] for c in _GROUP_COLUMNS]
+                + [(g.get(m) or {}).get(s) for m in stats for s in ("n", "median", "p90",
+                                                                     "worst")]
                 + [cost.get("cpu_per_update_s"), cost.get("cpu_setup_s")])
+
     lib = board["library"]
     comments = [f"slewbench {board['version']} git {board['git_commit']}",
                 f"{lib['library']} reference sha256 {lib['reference_sha256']}",
                 f"options sha256 {board['options_sha256']}",
                 "gaps as fractions: (J_M - J*)/J*, over completed runs; completion rule "
                 f"{board['completion_rule']}"]
-    write_csv(out / "leaderboard.csv", columns, table, comments)
-    from ..report.figures import pareto_figure, save_png
-
     save_png(pareto_figure(board), out / "leaderboard.png")
-    write_json(out / "leaderboard.json", board)
-    atomic_write_text(out / "leaderboard.md", _markdown(board))
+    write_board(out, "leaderboard", board, _markdown(board), columns,
+                grouped_rows(board, cells), comments)
