@@ -209,12 +209,12 @@ def test_second_order_check_against_dense_null_space():
 
 def test_family_path_equals_per_case_path():
     """solve_optimum_family: the same certified J* (own and matched) as solve_optimum."""
-    from benchmark.perf import _family_inputs
+    from benchmark.perf.optimum import family_inputs
     from benchmark.cases.random_cases import random_cases
     from solvers.optimal_control.optimum import solve_optimum_family
 
     cases = random_cases(2, 11, duration=60.0, sample_period=1.0)
-    warm, matched = _family_inputs(cases)
+    warm, matched = family_inputs(cases)
     family = solve_optimum_family(cases, warm_starts=warm, matched=matched, neighbours=[])
     for case, w, m, got in zip(cases, warm, matched, family):
         own = solve_optimum(case, warm_starts=w)
