@@ -52,6 +52,7 @@ def test_docs_cite_nothing_outside_the_repository():
     files = [*(ROOT / "docs").glob("*.md"), ROOT / "README.md",
              ROOT / "results" / "paper" / "REPORT.md", ROOT / "cases" / "spherical-rest.toml",
              *(ROOT / "slewbench").glob("*.py"), ROOT / "benchmark" / "studies" / "reproduce.py",
+             ROOT / "benchmark" / "studies" / "claims.py",
              *(ROOT / "benchmark" / "report").rglob("*.py")]
     for path in files:
         assert "NO" "TES" not in path.read_text(), path  # split: grep for citations stays clean

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from benchmark.studies import paper as ps
-from benchmark.studies.reproduce import VERDICTS
+from benchmark.studies.claims import VERDICTS
 from solvers.simulators.simulate import simulate
 
 ROOT = Path(__file__).resolve().parent.parent

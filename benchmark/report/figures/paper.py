@@ -1,19 +1,5 @@
-"""The paper's figures (Figs 3-13) from slewbench runs, with matplotlib's object API.
-
-Every figure is a :class:`matplotlib.figure.Figure` drawn on an Agg canvas: no pyplot, no
-``matplotlib.use``, no global state. :func:`make_figures` writes each one as PNG (and PDF when
-asked) and returns the paths.
-
-Inputs are the outcomes of :func:`benchmark.run.run_case` keyed by case name (``paper-1``,
-``paper-2``, ``paper-3``): each holds the simulation results of the laws (histories on the
-sample grid), the optimum (dense collocation trajectory) and the case.
-
-Conventions: attitudes compared by eigen-angle (deg), rates in deg/s, accelerations in deg/s^2,
-time in s from the start of the slew (the paper's plots start the slew at 10 s; Figs 9-12 show
-that paper clock on a second axis). After T every trajectory coasts torque-free
-(``docs/interpretation.md``); the near-T figures show that coast up to T + dt. :func:`caption`
-gives each figure's caption (case, clock, claim tested, verdict) for REPORT.md. Body axes are drawn in inertial components, ``R(q) e_z`` (q inertial to body).
-"""
+"""The paper's figures (Figs 3-14) from slewbench runs, their captions for REPORT.md, and
+:func:`make_figures`, which writes them."""
 
 from __future__ import annotations
 
@@ -21,86 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
-from solvers.core.attitude import eigen_angle, rotation_matrix
-from solvers.core.dynamics import angular_acceleration, propagate_torque_free
+from solvers.core.attitude import rotation_matrix
 from solvers.core.sensitivity import scaled_sensitivities
 
-from ..studies.paper import PAPER_START, QUANTITIES, direction_rate
+from ...studies.paper import PAPER_START, QUANTITIES, direction_rate
+from .common import STYLE, error_with_coast, jr_curve, new_figure, trajectories
 
-__all__ = ["make_figures", "FIGURES", "STUDY_FIGURES", "caption", "CAPTIONS",
-           "torque_limit_figure", "write_torque_limit_figure"]
-
-_STYLE = {
-    "lagrange": dict(color="C0", lw=1.4, label="lagrange (Eq 56-59)"),
-    "osculating": dict(color="C1", lw=1.2, ls="--", label="osculating (Eq 1)"),
-    "optimum": dict(color="k", lw=1.0, ls=":", label="optimum (IPOPT)"),
-}
-_CASE_LS = {"paper-1": "-", "paper-2": "-", "paper-3": "--"}
-
-
-class _Styles(dict):
-    """A law without a style of its own (a plug-in, osculating-fd) gets a default one."""
-
-    def __missing__(self, name):
-        style = dict(color=f"C{2 + len(self)}", lw=1.2, ls="-.", label=str(name))
-        self[name] = style
-        return style
-
-
-_STYLE = _Styles(_STYLE)
-
-
-def _figure(nrows=1, ncols=1, size=(6.4, 4.0), **kw):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
-    return fig, axes
-
-
-def _trajectories(outcome):
-    """``{name: (t, q, w, M)}`` of the laws that ran and of the optimum."""
-    out = {}
-    for name, sim in outcome["laws"].items():
-        if sim.status == "ok":
-            h = sim.history
-            out[name] = (h["t"], h["q"], h["w"], h["M"])
-    opt = outcome.get("optimum")
-    if opt is not None and getattr(opt, "trajectory", None):
-        tr = opt.trajectory
-        out["optimum"] = tuple(np.asarray(tr[k], float) for k in ("t", "q", "w", "M"))
-    return out
-
-
-def _coast(case, q, w, n=41):
-    """Torque-free coast from (q, w) at T over one sample period: times and attitudes."""
-    dt = case.sample_period
-    taus = np.linspace(0.0, dt, n)
-    qs = [np.asarray(q, float)]
-    qc, wc = np.asarray(q, float), np.asarray(w, float)
-    for a, b in zip(taus[:-1], taus[1:]):
-        qc, wc = propagate_torque_free(qc, wc, case.inertia, case.momentum_bias, b - a)
-        qs.append(qc)
-    return case.duration + taus, np.array(qs)
-
-
-def _error_with_coast(outcome):
-    """``{name: (t, err_deg)}`` eigen-angle to the target over [0, T + dt].
-
-    Up to T the target is qT; after T it is the target's own torque-free coast from (qT, wT),
-    which reaches qT_next at T + dt (``docs/interpretation.md``), so the value at T + dt is the error the
-    paper quotes for Fig 5."""
-    case = outcome["case"]
-    t_target, q_target = _coast(case, case.qT, case.wT)
-    out = {}
-    for name, (t, q, w, _) in _trajectories(outcome).items():
-        tc, qc = _coast(case, q[-1], w[-1])
-        err_slew = eigen_angle(q, case.qT)
-        err_coast = eigen_angle(qc[1:], q_target[1:])
-        out[name] = (np.concatenate([t, tc[1:]]), np.degrees(np.concatenate([err_slew, err_coast])))
-    return out
+__all__ = ["make_figures", "FIGURES", "STUDY_FIGURES", "caption", "CAPTIONS"]
 
 
 def fig03(outcomes):
@@ -109,7 +22,7 @@ def fig03(outcomes):
     T, dt = 180.0, 1.0
     lam = np.geomspace(dt / T, 1.0, 600)
     s = scaled_sensitivities(lam)
-    fig, ax = _figure(size=(6.8, 4.2))
+    fig, ax = new_figure(size=(6.8, 4.2))
     ax = ax[0, 0]
     ax.semilogx(lam, s["S_r_kk"], label=r"$S_{r,k|k}$ (initial slope, Eq 60)")
     ax.semilogx(lam, s["S_p_kN"], label=r"$S_{p,k|N}$ (displacement, Eq 61)")
@@ -135,14 +48,14 @@ def fig03(outcomes):
 
 
 def _error_figure(outcomes, names, title):
-    fig, axes = _figure(1, len(names), size=(6.4 if len(names) == 1 else 10.0, 4.0))
+    fig, axes = new_figure(1, len(names), size=(6.4 if len(names) == 1 else 10.0, 4.0))
     for ax, cname in zip(axes[0], names):
         outcome = outcomes[cname]
         case = outcome["case"]
         T = case.duration
-        for name, (t, err) in _error_with_coast(outcome).items():
-            ax.plot(t, err, **_STYLE[name])
-        _mark_folds(ax, _error_with_coast(outcome).get("lagrange"))
+        for name, (t, err) in error_with_coast(outcome).items():
+            ax.plot(t, err, **STYLE[name])
+        _mark_folds(ax, error_with_coast(outcome).get("lagrange"))
         ax.set_xlim(0, T + case.sample_period)
         ax.set_ylim(0, None)
         ax.set_ylabel("error eigen-angle to target [deg]")
@@ -173,7 +86,7 @@ def _near_end_figure(outcomes, names, title):
     3x the 0.01% threshold, every law and case. Bottom: the torque-free coast after T alone, on
     log-log axes of time since T, drawn from its own dense samples (no cliff from the output
     grid at T, no empty decades below the data)."""
-    fig, axes = _figure(2, 1, size=(7.0, 6.6))
+    fig, axes = new_figure(2, 1, size=(7.0, 6.6))
     lin, log = axes[0, 0], axes[1, 0]
     alt = {"lagrange": "C3", "osculating": "C2", "optimum": "0.45"}
     T = dt = None
@@ -181,8 +94,8 @@ def _near_end_figure(outcomes, names, title):
         outcome = outcomes[cname]
         case = outcome["case"]
         T, dt = case.duration, case.sample_period
-        for name, (t, err) in _error_with_coast(outcome).items():
-            style = dict(_STYLE[name])
+        for name, (t, err) in error_with_coast(outcome).items():
+            style = dict(STYLE[name])
             if len(names) > 1:
                 style["label"] = f"{cname}: {style['label']}"
                 if cname == names[1]:
@@ -233,19 +146,13 @@ def fig08(outcomes):
                             "Fig 8: error near the end of the agile slews, cases 2 and 3")
 
 
-def _jr(case, t, w, M):
-    wd = angular_acceleration(case.inertia, case.inertia_inv, case.momentum_bias, w, M)
-    n = np.linalg.norm(wd, axis=1)
-    return np.concatenate([[0.0], np.cumsum(0.5 * (n[1:] + n[:-1]) * np.diff(t))])
-
-
 def fig06(outcomes):
     names = [n for n in ("paper-1", "paper-2", "paper-3") if n in outcomes]
-    fig, axes = _figure(1, len(names), size=(4.0 * len(names), 3.8))
+    fig, axes = new_figure(1, len(names), size=(4.0 * len(names), 3.8))
     for ax, cname in zip(axes[0], names):
         case = outcomes[cname]["case"]
-        for name, (t, q, w, M) in _trajectories(outcomes[cname]).items():
-            ax.plot(t, _jr(case, t, w, M), **_STYLE[name])
+        for name, (t, q, w, M) in trajectories(outcomes[cname]).items():
+            ax.plot(t, jr_curve(case, t, w, M), **STYLE[name])
         ax.set_xlabel("slew time [s]")
         ax.set_ylabel(r"$J_r(t)=\int_0^t|\dot\omega|d\tau$ [rad/s]")
         ax.set_title(cname, fontsize=10)
@@ -266,7 +173,7 @@ def _paper_clock_axis(ax):
 def _desired_error(outcomes, cname, key, small, title, unit):
     outcome = outcomes[cname]
     sim = outcome["laws"].get("lagrange")
-    fig, axes = _figure(size=(7.0, 4.2))
+    fig, axes = new_figure(size=(7.0, 4.2))
     ax = axes[0, 0]
     if sim is None or sim.status != "ok":
         ax.text(0.5, 0.5, "lagrange did not run", ha="center", transform=ax.transAxes)
@@ -318,7 +225,7 @@ def fig10(outcomes):
     the body-frame direction of the rate turns, |d/dt (w/|w|)|; 120 s on the paper's clock
     marked."""
     names = [n for n in (_AGILE, "paper-2") if n in outcomes]
-    fig, axes = _figure(len(names), 1, size=(7.4, 3.4 * len(names)))
+    fig, axes = new_figure(len(names), 1, size=(7.4, 3.4 * len(names)))
     first = None  # (t, error) of the first panel, to say how far the second differs from it
     for ax, cname in zip(axes[:, 0], names):
         outcome = outcomes[cname]
@@ -379,7 +286,7 @@ def fig13(outcomes):
     """Body Z axis on the unit sphere from two opposite viewpoints; the part of each path on
     the hemisphere facing away from the viewer is drawn faint and dashed."""
     outcome = outcomes[_AGILE]
-    fig, axes = _figure(1, 2, size=(10.5, 5.2), subplot_kw={"projection": "3d"})
+    fig, axes = new_figure(1, 2, size=(10.5, 5.2), subplot_kw={"projection": "3d"})
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
     views = (((25, -60), "view from azimuth -60 deg, elevation 25 deg"),
              ((25, 120), "opposite side: azimuth 120 deg, elevation 25 deg"))
@@ -388,10 +295,10 @@ def fig13(outcomes):
                           color="0.88", lw=0.4)
         e, a = np.radians(elev), np.radians(azim)
         toward = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
-        for name, (t, q, w, M) in _trajectories(outcome).items():
+        for name, (t, q, w, M) in trajectories(outcome).items():
             z = rotation_matrix(q)[:, :, 2]
             front = z @ toward >= 0
-            st = dict(_STYLE[name])
+            st = dict(STYLE[name])
             label_ = st.pop("label")
             zf, zb = z.copy(), z.copy()
             zf[~front] = np.nan
@@ -424,7 +331,7 @@ def fig10b(outcomes, studies):
     if study is None:
         return None
     labels = [k for k in study["histories"] if not k.startswith(("rounding", "inertia"))]
-    fig, axes = _figure(len(labels), 1, size=(7.4, 2.3 * len(labels)), sharex=True)
+    fig, axes = new_figure(len(labels), 1, size=(7.4, 2.3 * len(labels)), sharex=True)
     for ax, label in zip(axes[:, 0], labels):
         t, err, turn = study["histories"][label]
         ax.semilogy(t, np.maximum(err, 1e-7), color="C0", lw=0.9, label=r"$|\hat\omega-\omega|$")
@@ -452,7 +359,7 @@ def fig14(outcomes, studies):
     conv = (studies or {}).get("convergence")
     if conv is None:
         return None
-    fig, axes = _figure(2, 2, size=(9.0, 7.0))
+    fig, axes = new_figure(2, 2, size=(9.0, 7.0))
     colors = {"paper-1": "C0", "paper-2": "C1", "paper-3": "C2"}
     for ax, (key, label) in zip(axes.ravel(), QUANTITIES.items()):
         for cname, order in conv["orders"].items():
@@ -487,11 +394,13 @@ FIGURES = {
     "fig13_body_z_sphere": fig13,
 }
 
+
 #: figures drawn from the studies of :mod:`benchmark.studies.paper` (``(outcomes, studies)``)
 STUDY_FIGURES = {
     "fig10b_rate_error_readings": fig10b,
     "fig14_dt_convergence": fig14,
 }
+
 
 #: per figure: (case, clock, claim sources it tests as they appear in the claims table)
 CAPTIONS = {
@@ -519,48 +428,6 @@ CAPTIONS = {
 }
 
 
-def history_figure(outcome, laws=None):
-    """Time histories of one case: torque norm, angle to the target and rate error, per law.
-
-    Parameters
-    ----------
-    outcome : dict
-        One outcome of :func:`benchmark.run.run_case` (``"case"``, ``"laws"``, ``"optimum"``).
-    laws : sequence of str, optional
-        The laws to draw (default every law that ran ``"ok"``, and the optimum when solved).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Three panels against t (s): ``|M|`` (N m), the eigen-angle between q(t) and qT (deg,
-        log scale) and ``|w(t) - wT|`` (deg/s, body axes).
-    """
-    case = outcome["case"]
-    curves = _trajectories(outcome)
-    if laws is not None:
-        missing = [name for name in laws if name not in curves]
-        if missing:
-            raise KeyError(f"no history of {missing} on {case.name} (have {sorted(curves)})")
-        curves = {name: curves[name] for name in laws}
-    fig, axes = _figure(3, 1, size=(7.0, 7.5), sharex=True)
-    ax_m, ax_e, ax_w = axes[:, 0]
-    for name, (t, q, w, M) in curves.items():
-        style = dict(_STYLE[name])
-        style["label"] = name
-        ax_m.plot(t, np.linalg.norm(M, axis=1), **style)
-        ax_e.semilogy(t, np.maximum(np.degrees(eigen_angle(q, case.qT)), 1e-12), **style)
-        ax_w.plot(t, np.degrees(np.linalg.norm(w - case.wT, axis=1)), **style)
-    ax_m.set_ylabel("torque |M| [N m]")
-    ax_e.set_ylabel("angle to qT [deg]")
-    ax_w.set_ylabel("rate error |w - wT| [deg/s]")
-    ax_w.set_xlabel("t [s]")
-    ax_m.set_title(f"{case.name}: time histories")
-    ax_m.legend(loc="best", fontsize="small")
-    for ax in axes[:, 0]:
-        ax.grid(True, alpha=0.3)
-    return fig
-
-
 def caption(name, claims):
     """REPORT.md caption of figure ``name``: case, clock, the claims it tests and their verdicts."""
     case, clock, sources = CAPTIONS.get(name, ("-", "-", ()))
@@ -583,7 +450,7 @@ def make_figures(outcomes, out_dir, dpi=110, pdf=True, studies=None):
     """
     import io
 
-    from ..io import atomic_write_bytes
+    from ...io import atomic_write_bytes
 
     out_dir = Path(out_dir)
     paths = []
@@ -600,207 +467,3 @@ def make_figures(outcomes, out_dir, dpi=110, pdf=True, studies=None):
             fig.savefig(buf, format=ext, dpi=dpi, metadata=meta)
             paths.append(atomic_write_bytes(out_dir / f"{name}.{ext}", buf.getvalue()))
     return paths
-
-
-# ---------------------------------------------------------------------------------------------
-# The actuator-limit study (``slewbench sensitivity --param max_torque``)
-# ---------------------------------------------------------------------------------------------
-def torque_limit_figure(study):
-    """Each law's cost, gap, time at the bound and terminal errors against the torque bound.
-
-    Parameters
-    ----------
-    study : dict
-        A :func:`benchmark.studies.sensitivity.run_study` result with ``param`` ``max_torque`` (norm
-        bound) or ``max_torque_box`` (per-axis bound).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Six panels against the bound (N m), the x axis running from loose to tight: J_M of the
-        delivered torque with the bounded optimum J* where solved, the gap to it, the
-        saturated fraction, the peak applied torque, and the terminal attitude and rate
-        errors at T (log scales). Points of a law that diverged are left out; bounds under
-        which the optimum is infeasible (the duration shorter than the minimum time) are
-        shaded.
-    """
-    fig, axes = _figure(3, 2, size=(10.0, 10.5), sharex=True)
-    form = "|M|" if study["param"] == "max_torque" else "|M_i|"
-    laws = list(dict.fromkeys(r["law"] for r in study["rows"]))
-    values = sorted(set(study["values"]))
-    span = (max(values) - min(values)) or 1.0
-    infeasible = [r["value"] for r in study["rows"] if r.get("optimum_status") == "infeasible"]
-
-    def series(law, key, scale=1.0):
-        # NaN where the value is missing, so that a line does not bridge the gap
-        rows = sorted((r for r in study["rows"] if r["law"] == law), key=lambda r: r["value"])
-        y = np.array([np.nan if r.get(key) is None else r[key] * scale for r in rows])
-        if not np.any(np.isfinite(y)):
-            return np.array([]), np.array([])
-        return np.array([r["value"] for r in rows]), y
-
-    panels = [("J_M", "J_M of the delivered torque [N$^2$ m$^2$ s]", 1.0, "linear"),
-              ("gap", "gap to the bounded optimum [%]", 100.0, "linear"),
-              ("saturated_fraction", "saturated fraction of [0, T] [%]", 100.0, "linear"),
-              ("peak_torque", "peak applied torque [N m]", 1.0, "linear"),
-              ("err_T_deg", "attitude error at T [deg]", 1.0, "log"),
-              ("rate_err_T_deg_s", "rate error at T [deg/s]", 1.0, "log")]
-    for ax, (key, label, scale, yscale) in zip(axes.flat, panels):
-        drawn = False
-        for law in laws:
-            style = _STYLE[law]
-            x, y = series(law, key, scale)
-            if len(x):
-                ax.plot(x, y, marker="o", ms=4, color=style["color"], lw=style["lw"],
-                        ls=style.get("ls", "-"), label=style["label"])
-                drawn = True
-            if key == "gap":  # and against the optimum to the state the law reached
-                x, y = series(law, "gap_matched", scale)
-                if len(x):
-                    ax.plot(x, y, marker="x", ms=6, color=style["color"], lw=0.8, ls=":",
-                            label=f"{law}: gap_matched (to the state reached)")
-                    drawn = True
-        if key == "J_M":
-            opt = sorted({(r["value"], r["J_opt"], r.get("optimum_status")) for r in
-                          study["rows"] if r.get("J_opt") is not None
-                          and np.isfinite(r["J_opt"])})
-            if opt:
-                x, y, status = zip(*opt)
-                ax.plot(x, y, color="k", lw=1.0, ls=":")
-                certified = [s_ == "certified" for s_ in status]
-                for flag, face, text in ((True, "k", "bounded optimum J* (certified)"),
-                                         (False, "none", "bounded optimum J* (not certified)")):
-                    pts = [(a, b) for a, b, c in zip(x, y, certified) if c == flag]
-                    if pts:
-                        ax.plot(*zip(*pts), ls="none", marker="s", ms=5, mec="k", mfc=face,
-                                label=text)
-        if infeasible:
-            ax.axvspan(max(infeasible), min(values) - 0.04 * span, color="0.85", zorder=0,
-                       label="bound infeasible in T (J* none)" if key == "J_M" else None)
-        if key == "peak_torque":
-            ax.plot(values, values, color="0.6", lw=0.8, ls="--",
-                    label="the bound" if form == "|M|" else "the bound (per axis)")
-        if not drawn:
-            solved = (study.get("options") or {}).get("optimum") is not None
-            text = ("no data" if key != "gap" else
-                    "no certified optimum: no gap" if solved else
-                    "no optimum solved (--no-optimum)")
-            ax.text(0.5, 0.5, text,
-                    transform=ax.transAxes, ha="center", va="center", color="0.4")
-        elif yscale == "log":
-            positive = [y for law in laws for y in series(law, key, scale)[1] if y > 0]
-            if positive:
-                ax.set_yscale("log")
-        ax.set_ylabel(label)
-        ax.grid(True, which="both", alpha=0.3)
-        if drawn:
-            ax.legend(fontsize=7)
-    for ax in axes[-1]:
-        ax.set_xlabel(f"torque bound {form} <= value [N m] (tighter to the right)")
-    axes[0, 0].set_xlim(max(values) + 0.04 * span, min(values) - 0.04 * span)  # loose to tight
-    fig.suptitle(f"{study['base_case']}: laws under an actuator limit "
-                 f"({'norm' if form == '|M|' else 'box'} bound)")
-    return fig
-
-
-def save_png(fig, path, dpi=110):
-    """Write a figure as PNG at ``path`` (rendered in memory, written atomically).
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-    path : str or Path
-    dpi : int
-
-    Returns
-    -------
-    Path
-    """
-    import io
-
-    from ..io import atomic_write_bytes
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    return atomic_write_bytes(Path(path), buf.getvalue())
-
-
-def pareto_figure(board):
-    """Gap against compute cost per law: the leaderboard's trade-off at a glance.
-
-    Parameters
-    ----------
-    board : dict
-        ``leaderboard.json`` (``ranking`` and ``costs``).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One point per law with a cost and a completed case: x the CPU time of one update plus
-        one command (s, log scale), y the median gap over the completed cases (%, linear
-        within +-1 % and logarithmic beyond), in a legend with each law's completed cases; the laws that completed no case or have no
-        cost are named below the axes.
-    """
-    fig, axes = _figure(size=(8.5, 4.6))
-    ax = axes[0, 0]
-    costs = board.get("costs") or {}
-    left_out = []
-    for k, g in enumerate(board["ranking"]):
-        cpu = (costs.get(g["law"]) or {}).get("cpu_per_update_s")
-        median = g["gap"]["median"]
-        if cpu is None or median is None:
-            left_out.append(f"{g['law']} ({g['completed']}/{g['cases']} completed"
-                            + (", no cost" if cpu is None else "") + ")")
-            continue
-        # a legend, not labels beside the points: laws of similar cost would overlap
-        ax.scatter([cpu], [100.0 * median], s=70, color=f"C{k % 10}", zorder=3,
-                   marker="osD^vP*X<>"[k % 10], alpha=0.85,
-                   label=f"{g['law']} ({g['completed']}/{g['cases']} completed)")
-    ax.set_xscale("log")
-    xs = [c for c in (((costs.get(g["law"]) or {}).get("cpu_per_update_s"))
-                      for g in board["ranking"]) if c]
-    if xs:  # at least a decade on either side, so that the labels fit and ticks are decades
-        ax.set_xlim(min(xs) / 10.0, max(xs) * 10.0)
-    from matplotlib.ticker import LogLocator, NullFormatter
-
-    ax.xaxis.set_major_locator(LogLocator(base=10.0))
-    ax.xaxis.set_minor_formatter(NullFormatter())
-    # gaps span from 0 (the planners) to thousands of percent: linear within +-1 %, then log
-    ax.set_yscale("symlog", linthresh=1.0)
-    ax.axhline(0.0, color="0.5", lw=0.8, zorder=1)
-    ax.margins(y=0.2)
-    if ax.collections:
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
-    ax.set_xlabel("CPU time of one update and one command [s]")
-    ax.set_ylabel("median gap over completed cases [%]")
-    ax.set_title("Leaderboard: gap against compute cost")
-    ax.grid(True, which="both", alpha=0.3)
-    if left_out:
-        fig.text(0.01, 0.01, "not shown: " + "; ".join(left_out), fontsize=7, ha="left",
-                 va="bottom", wrap=True)
-    return fig
-
-
-def write_torque_limit_figure(study, path, dpi=110):
-    """Render :func:`torque_limit_figure` to a PNG at ``path`` (atomically); returns the path.
-
-    Parameters
-    ----------
-    study : dict
-        As :func:`torque_limit_figure`.
-    path : str or Path
-        Output file.
-    dpi : int
-        Resolution.
-
-    Returns
-    -------
-    Path
-    """
-    import io
-
-    from ..io import atomic_write_bytes
-
-    buf = io.BytesIO()
-    torque_limit_figure(study).savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    return atomic_write_bytes(Path(path), buf.getvalue())
