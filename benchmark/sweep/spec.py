@@ -92,7 +92,8 @@ import numpy as np
 from solvers.core.case import CaseError, asymmetric_inertia
 from solvers.laws import DEFAULT_LAWS
 
-from ..cases.casefile import TomlReader, _kind, load_case, read_toml, resolve_case
+from ..cases.casefile import load_case, resolve_case
+from ..cases.toml_reader import TomlReader, read_toml, toml_kind
 from ..errors import InputError
 
 __all__ = ["SweepSpec", "SweepCase", "load_spec", "spec_from_dict", "GRID_PARAMETERS",
@@ -207,14 +208,14 @@ class _SpecReader(TomlReader):
             for name, opts in value.items():
                 if not isinstance(opts, dict):
                     raise self.error(f"laws.{name}", f"expected a table of the law's options "
-                                                     f"([laws.{name}]), got {_kind(opts)}")
+                                                     f"([laws.{name}]), got {toml_kind(opts)}")
                 items.append((name, opts, f"laws.{name}"))
         elif isinstance(value, list) and value:
             items = [(self.string(name, f"laws[{i}]"), {}, f"laws[{i}]")
                      for i, name in enumerate(value)]
         else:
             raise self.error("laws", f"expected a non-empty array of law names or [laws.NAME] "
-                                     f"tables, got {_kind(value)}")
+                                     f"tables, got {toml_kind(value)}")
         specs, fields = [], {}
         for law, opts, field in items:
             try:
@@ -274,7 +275,7 @@ class _SpecReader(TomlReader):
                 out[key] = self.number(given, where, "positive")
             elif isinstance(default, tuple):
                 if not isinstance(given, list) or not given:
-                    raise self.error(where, f"expected a non-empty array, got {_kind(given)}")
+                    raise self.error(where, f"expected a non-empty array, got {toml_kind(given)}")
                 out[key] = tuple(self.integer(v, f"{where}[{i}]", minimum=-10**6)
                                  for i, v in enumerate(given))
         return out
@@ -313,7 +314,7 @@ class _SpecReader(TomlReader):
         for key, items in params.items():
             field = f"grid.parameters.{key}"
             if not isinstance(items, list):
-                raise self.error(field, f"expected an array of values, got {_kind(items)}")
+                raise self.error(field, f"expected an array of values, got {toml_kind(items)}")
             if not items:
                 raise self.error(field, "empty list of values (empty grid)")
             vals = [self.number(v, f"{field}[{i}]", GRID_PARAMETERS[key])
@@ -363,7 +364,7 @@ class _SpecReader(TomlReader):
                 kwargs["slew_angle_range_deg"] = None
             elif isinstance(raw, str):
                 raise self.error(f + "slew_angle_range_deg",
-                                 f"expected [lo, hi] or \"uniform\", got {_kind(raw)}")
+                                 f"expected [lo, hi] or \"uniform\", got {toml_kind(raw)}")
             else:
                 kwargs["slew_angle_range_deg"] = self.pair(raw, f + "slew_angle_range_deg")
         if "spherical" in value:
@@ -390,7 +391,7 @@ class _SpecReader(TomlReader):
             field = f"aggregate.bins.{key}"
             if not isinstance(edges, list) or len(edges) < 2:
                 raise self.error(field, f"expected an array of >= 2 bin edges, got "
-                                        f"{_kind(edges)}")
+                                        f"{toml_kind(edges)}")
             vals = [self.number(v, f"{field}[{i}]") for i, v in enumerate(edges)]
             if any(b <= a for a, b in zip(vals, vals[1:])):
                 raise self.error(field, "bin edges must increase strictly")
