@@ -56,7 +56,7 @@ def _machine() -> dict:
 
 def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     """Run every target (or those named in ``only``), print one line each, write ``out``."""
-    from ...io import provenance, write_json
+    from ..io import provenance, write_json
 
     cfg = QUICK if quick else FULL
     report = {"benchmark": "slewbench perf", "quick": bool(quick), "config": cfg,
@@ -77,7 +77,7 @@ def run_benchmark(quick=False, out=DEFAULT_OUT, only=None) -> dict:
     if want("optimum") or want("mesh"):
         from solvers.optimal_control.optimum import OptimumOptions
 
-        from ...cases.casefile import load_case, resolve_case
+        from ..cases.casefile import load_case, resolve_case
 
         if want("optimum"):
             case, options = bench_optimum(cfg, emit)
@@ -126,7 +126,7 @@ def _cmd(args) -> int:
         only = {s.strip() for s in args.only.split(",") if s.strip()}
         unknown = only - set(_TARGETS)
         if unknown:
-            from ...errors import InputError
+            from ..errors import InputError
 
             raise InputError(field="--only", message=f"unknown target(s) {sorted(unknown)}; "
                                                      f"valid: {', '.join(_TARGETS)}")

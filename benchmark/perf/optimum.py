@@ -96,7 +96,7 @@ def bench_optimum(cfg, emit):
     from solvers.optimal_control.optimum import OptimumOptions
     from benchmark.perf.optimum_baseline import solve_optimum_baseline
 
-    from ...cases.casefile import load_case, resolve_case
+    from ..cases.casefile import load_case, resolve_case
 
     case = load_case(resolve_case(cfg["optimum_case"]))
     options = OptimumOptions(**cfg["optimum_options"])
@@ -147,8 +147,8 @@ def family_inputs(cases, laws=("lagrange", "osculating")):
     the batched simulator (outside both timings)."""
     from solvers.simulators.simulate import SimulationOptions
 
-    from ...run import family_starts
-    from ...sweep import simulate_laws
+    from ..run import family_starts
+    from ..sweep import simulate_laws
 
     sims = {law: simulate_laws(cases, law, SimulationOptions(), histories=True) for law in laws}
     return family_starts(sims, len(cases), laws)
@@ -223,7 +223,7 @@ def bench_sweep_optimum(cfg, emit):
 
     from solvers.optimal_control.optimum import OptimumOptions, solve_optimum_family
 
-    from ...cases.random_cases import random_cases
+    from ..cases.random_cases import random_cases
 
     cases = random_cases(cfg["family_cases"], cfg["family_seed"], duration=60.0,
                          sample_period=1.0)
@@ -324,7 +324,7 @@ def bench_nmpc_update(cfg, emit):
     from solvers.optimal_control.receding import RecedingNLP
     from solvers.simulators.simulate import simulate
 
-    from ...cases.casefile import load_case, resolve_case
+    from ..cases.casefile import load_case, resolve_case
 
     case = load_case(resolve_case(cfg["nmpc_case"]))
     law = NMPCLaw(case, intervals=cfg["nmpc_intervals"])

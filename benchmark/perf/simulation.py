@@ -22,7 +22,7 @@ def bench_simulator(cfg, emit):
     from solvers.simulators.batch import simulate_batch
     from solvers.simulators.simulate import SimulationOptions, simulate
 
-    from ...cases.random_cases import random_cases
+    from ..cases.random_cases import random_cases
 
     n, n_ref = cfg["sim_cases"], cfg["ref_cases"]
     cases = random_cases(n, seed=0, duration=cfg["duration"], sample_period=1.0)
@@ -120,7 +120,7 @@ def bench_contract_checks(cfg, emit):
     from solvers.laws import resolve_law
     from solvers.simulators.loop import GuardedLaw
 
-    from ...cases.random_cases import random_cases
+    from ..cases.random_cases import random_cases
 
     n = cfg["contract_cases"]
     cases = random_cases(n, seed=1, duration=cfg["duration"], sample_period=1.0)
@@ -172,7 +172,7 @@ def bench_contract_checks(cfg, emit):
 def bench_case_scaling(cfg, emit):
     from solvers.simulators.batch import simulate_batch
 
-    from ...cases.random_cases import random_cases
+    from ..cases.random_cases import random_cases
 
     cases = random_cases(max(max(cfg["sweep_sizes"]), max(cfg["worker_cases"])), seed=1,
                          duration=cfg["duration"])
@@ -249,7 +249,7 @@ print(json.dumps({"n_cases": n, "rss_after_imports_kib": before, "rss_after_case
 
 
 def bench_memory(cfg, emit):
-    from ...io import REPO_ROOT
+    from ..io import REPO_ROOT
 
     root = str(REPO_ROOT)
     env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))

@@ -17,9 +17,9 @@ def bench_noise_study(cfg, emit):
 
     from solvers.simulators.simulate import SimulationOptions, simulate
 
-    from ...cases.casefile import load_case, resolve_case
-    from ...studies.noise import NOISE_LAWS, run_noise_study
-    from ...run import RunOptions
+    from ..cases.casefile import load_case, resolve_case
+    from ..studies.noise import NOISE_LAWS, run_noise_study
+    from ..run import RunOptions
 
     case = load_case(resolve_case("paper-1"))
     n, n_ref, noise = cfg["noise_draws"], cfg["noise_ref_draws"], 10.0
@@ -53,11 +53,11 @@ def bench_robustness(cfg, emit):
     from solvers.optimal_control.optimum import OptimumOptions
     from solvers.simulators.loop import SimulationOptions
 
-    from ...cases.casefile import load_case, resolve_case
-    from ...cli.options import default_cache_dir
-    from ...studies.robustness import DEFAULT_LAWS, evaluate_part, plan_parts, run_robustness
-    from ...sweep.executors import LocalExecutor
-    from ...studies.uncertainty import Uncertainty
+    from ..cases.casefile import load_case, resolve_case
+    from ..cli.options import default_cache_dir
+    from ..studies.robustness import DEFAULT_LAWS, evaluate_part, plan_parts, run_robustness
+    from ..sweep.executors import LocalExecutor
+    from ..studies.uncertainty import Uncertainty
 
     case = load_case(resolve_case(cfg["robustness_case"]))
     laws = resolve_laws(DEFAULT_LAWS.split(","))
@@ -68,7 +68,7 @@ def bench_robustness(cfg, emit):
     cache = default_cache_dir()
     optimum = None
     if options is not None:  # solved (or read) before the clocks start: both sides share it
-        from ...optimum_cache import cached_optimum
+        from ..optimum_cache import cached_optimum
 
         optimum = cached_optimum(case, options, cache)
     with tempfile.TemporaryDirectory() as tmp:
