@@ -78,8 +78,9 @@ def build_parser():
     return parser
 
 
-_SUBCOMMAND_MODULES = ("benchmark.studies.reproduce", "benchmark.studies.sensitivity", "benchmark.sweep",
-                       "benchmark.studies.leaderboard", "benchmark.perf", "benchmark.studies.robustness")
+_SUBCOMMAND_MODULES = ("benchmark.studies.reproduce", "benchmark.studies.sensitivity",
+                       "benchmark.sweep", "benchmark.studies.leaderboard", "benchmark.perf",
+                       "benchmark.studies.robustness")
 
 
 def main(argv=None) -> int:

@@ -27,8 +27,9 @@ def main(argv=None) -> int:
             for change in changes:
                 print(f"differs: {change}", file=sys.stderr)
         total = len(library_cases())
+        identical = count_byte_identical(args.dir)
         print(f"{total - len(bad)} of {total} case files reproduced (every value; floats to "
-              f"{CHECK_RTOL:g} relative); {count_byte_identical(args.dir)} of {total} byte for byte")
+              f"{CHECK_RTOL:g} relative); {identical} of {total} byte for byte")
         return 1 if bad else 0
     rows = write_library(args.dir)
     print(f"wrote {len(rows)} cases and reference.csv, reference.json under "
