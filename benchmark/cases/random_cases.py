@@ -177,6 +177,8 @@ def random_case(
         wT=np.radians(wT_deg),
         momentum_bias=bias,
         description=f"random case {int(index)} of seed {int(seed)}",
+        # the source names the module as it was at slewbench library v1 (benchmark.random_cases):
+        # it is written into case files, the library's among them, whose values are frozen
         source=f"benchmark.random_cases.random_case({int(seed)}, {int(index)}, {options})",
     )
 

@@ -64,6 +64,8 @@ ERRATA = [
               "I e' + e x I w + w x I e + e x I e + e x h = 0 (the quadratic term e x I e is "
               "omitted; on paper case 3 the printed form leaves a residual of 4e-3 of |I e'|, "
               "the exact form 1e-13).",
+     # rendered into docs/errata.md and results/paper/REPORT.md, so it changes with them:
+     # measure_claims is now in benchmark/studies/claims.py
      "REPORT.md claim 'rate-error dynamics' (benchmark/reproduce.py, measure_claims)"),
     ("Fig 3 text", "'less sensitive as the maneuver progresses' does not hold for S_r(k|N): "
                    "its minimum is 10/21 at lambda = 2/5 and it returns to 1 at lambda = 1.",

@@ -220,6 +220,8 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures, studie
         lines += ["## Sensitivity of the optimum (envelope theorem, CasADi multipliers)", "",
                   opt_sens, ""]
     lines += ["## Errata of the paper", "", "Source: `docs/errata.md` (generated from "
+              # REPORT.md's text, committed under results/paper/: the notes are now
+              # benchmark/report/paper_notes.py (changes with the committed report)
               "`benchmark/paper_notes.py`).", "", render("errata"), "",
               "## Equations verified as printed", "", render("verified"), "",
               "## Interpretation choices", "", "Reasons: `docs/interpretation.md`.", "",

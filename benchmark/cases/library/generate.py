@@ -81,6 +81,8 @@ def _member(k, i, category, *, shape, duration, angle_deg, max_rate=0.0, bias_ma
     description = (f"[{category}] {summary + ': ' if summary else ''}{body} body "
                    f"{_moments_text(moments)} kg m^2, {angle_text}{about} in "
                    f"{case.duration:g} s, {motion}{bias}")
+    # frozen with library v1's case files (check compares every value): the generator's
+    # module name then, benchmark.library
     source = (f"{LIBRARY_NAME}: benchmark.library.library_cases() category {k} "
               f"({category}) member {i}; attitudes, rates and bias from {base.source}")
     case = case.with_changes(description=description, source=source)
@@ -328,6 +330,7 @@ def write_library(directory=None, progress=True) -> list[dict]:
     from solvers.core.jsonsafe import json_safe
 
     write_json(directory / "reference.json", {
+        # the generator as reference.json records it for library v1 (now benchmark.cases.library)
         "library": LIBRARY_NAME, **prov, "generator": "python -m benchmark.library generate",
         "generator_seed": GENERATOR_SEED, "categories": CATEGORIES,
         "optimum_options": options.as_dict(),
