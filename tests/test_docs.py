@@ -1,4 +1,4 @@
-"""Documentation stands on its own and cannot drift from its one source (benchmark/paper_notes.py).
+"""Documentation stands on its own and cannot drift from its one source (benchmark/report/paper_notes.py).
 
 * The generated blocks of README.md and docs/*.md equal what paper_notes renders, and each
   rendered list is shown on exactly one page (README: the results table; docs/: the errata,
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmark import paper_notes
+from benchmark.report import paper_notes
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -68,9 +68,8 @@ def test_named_checks_exist(path, name):
 def test_docs_cite_nothing_outside_the_repository():
     files = [*(ROOT / "docs").glob("*.md"), ROOT / "README.md", *(ROOT / "results").rglob("*.md"),
              ROOT / "cases" / "spherical-rest.toml",
-             *(ROOT / "slewbench").glob("*.py"), ROOT / "benchmark" / "reproduce.py",
-             ROOT / "benchmark" / "figures.py", ROOT / "benchmark" / "paper_notes.py",
-             *(ROOT / "tests").glob("*.py")]
+             *(p for package in ("slewbench", "benchmark", "solvers", "tests")
+               for p in (ROOT / package).rglob("*.py"))]
     for path in files:
         text = path.read_text()
         # split: a grep for such citations finds none in this file either

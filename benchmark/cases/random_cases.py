@@ -2,7 +2,7 @@
 
 Conventions: quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rates in body axes,
 drawn in deg/s and stored in the :class:`~solvers.core.case.Case` in rad/s (as a case file would give
-them, so :func:`benchmark.casefile.dump_case` round-trips them exactly).
+them, so :func:`benchmark.cases.casefile.dump_case` round-trips them exactly).
 """
 
 from __future__ import annotations
@@ -177,6 +177,8 @@ def random_case(
         wT=np.radians(wT_deg),
         momentum_bias=bias,
         description=f"random case {int(index)} of seed {int(seed)}",
+        # the source names the module as it was at slewbench library v1 (benchmark.random_cases):
+        # it is written into case files, the library's among them, whose values are frozen
         source=f"benchmark.random_cases.random_case({int(seed)}, {int(index)}, {options})",
     )
 
