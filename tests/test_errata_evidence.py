@@ -73,7 +73,7 @@ def test_eq63_as_printed_leaves_a_residual_on_paper_case_3(paper_cases):
 
 
 def test_example_3_body_violates_the_triangle_inequality(tmp_path):
-    from benchmark.casefile import load_case, InputError  # noqa: F401  (InputError: below)
+    from benchmark.cases.casefile import load_case
     from pathlib import Path
 
     published = np.diag([4500.0, 2500.0, 1500.0])  # Tanygin, Examples, case 3

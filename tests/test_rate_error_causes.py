@@ -1,4 +1,4 @@
-"""The Figs 9-10 causes study (benchmark.rate_error_causes).
+"""The Figs 9-10 causes study (benchmark.studies.rate_error_causes).
 
 The readings are checked against their definitions with code that does not share the study's
 path: the inertial reading of w0 with scipy's rotations, the criteria on hand-made peak rows,
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from benchmark.rate_error_causes import (CLAIM_TIME, DIRECTIONS, cause_case, causes_verdict,
+from benchmark.studies.rate_error_causes import (CLAIM_TIME, DIRECTIONS, cause_case, causes_verdict,
                                          picture_criteria, rate_error_causes)
 
 

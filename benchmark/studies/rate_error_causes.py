@@ -19,7 +19,7 @@ frame of w0, so the study runs the Lagrange law over the grid
 and the turn rate of the rate direction ``|d/dt (w/|w|)|`` (deg/s) computed three ways: from
 the body rate ``w`` in body axes, from the desired rate ``w_hat`` in body axes and from ``w`` in
 inertial axes. The slew starts at 10 s on the paper's clock (the other reading of "maneuver
-start time 10 s", a coast before a 170 s slew, is in :func:`benchmark.paper_studies.
+start time 10 s", a coast before a 170 s slew, is in :func:`benchmark.studies.paper.
 rate_error_study`); times below are on the paper's clock.
 
 The paper's picture, as this study reads it (all four must hold; thresholds in the module
@@ -35,7 +35,7 @@ constants):
    lies within :data:`TURN_TOLERANCE` s of the spike, and is at least half the largest later
    turn rate.
 
-Peaks are the local maxima of the per-sample-period maxima (:func:`benchmark.paper_studies.
+Peaks are the local maxima of the per-sample-period maxima (:func:`benchmark.studies.paper.
 interval_peaks`), leaving out the first three sample periods. :func:`causes_verdict` states
 which readings give the picture, and :func:`figure_changes` what changes in the other figures'
 quantities under the reading that gives it.
@@ -56,7 +56,7 @@ from solvers.laws.lagrange import BRANCHES, LagrangeLaw
 from solvers.simulators.batch import simulate_batch
 from solvers.simulators.loop import SimulationOptions
 
-from .paper_studies import PAPER_START, direction_rate, interval_peaks
+from .paper import PAPER_START, direction_rate, interval_peaks
 
 __all__ = ["CASES", "DT_VALUES", "W0_FRAMES", "DIRECTIONS", "CLAIM_TIME", "CLAIM_TOLERANCE",
            "PROMINENCE", "SEPARATION", "TURN_TOLERANCE", "cause_case", "rate_error_causes",
@@ -459,8 +459,8 @@ def write_causes(cases, out_dir):
     dict
         ``verdict``, ``changes``, ``reading`` and the paths written.
     """
-    from .figures import save_png
-    from .io import provenance, write_csv, write_json, atomic_write_text
+    from ..report.figures.common import save_png
+    from ..io import atomic_write_text, provenance, write_csv, write_json
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -488,7 +488,7 @@ def write_causes(cases, out_dir):
                           causes_markdown(study, verdict, changes, reading)),
         write_csv(out / "rate_error_causes.csv", header, rows,
                   comments=[f"slewbench {prov['version']} git {prov['git_commit']}",
-                            "Figs 9-10 candidate causes (benchmark.rate_error_causes)"]),
+                            "Figs 9-10 candidate causes (benchmark.studies.rate_error_causes)"]),
         write_json(out / "rate_error_causes.json",
                    {**prov, "grid": study["grid"], "rows": study["rows"], "verdict": verdict,
                     "reading": reading, "changes": changes,
