@@ -34,7 +34,7 @@ def test_sections_equal_the_rendered_lists(name, rel):
     blocks = re.findall(rf"<!-- BEGIN generated:{name} -->\n(.*?)<!-- END generated:{name} -->",
                         text, re.S)
     assert blocks == [paper_notes.render(name) + "\n"], (rel, name)
-    assert rel in paper_notes.GENERATED_FILES  # so `python -m benchmark.paper_notes` refreshes it
+    assert rel in paper_notes.GENERATED_FILES  # so `python -m benchmark.report.paper_notes` refreshes it
 
 
 def test_each_list_is_shown_once_in_the_documentation():
