@@ -772,7 +772,7 @@ def bench_memory(cfg, emit):
 def bench_nmpc_update(cfg, emit):
     """``nmpc_update``: the warm re-solve of one NMPC update against a cold solve of the same NLP.
 
-    The ``nmpc`` law (:class:`solvers.laws.nmpc.NMPCLaw`, ``nmpc_intervals`` intervals) runs
+    The ``nmpc`` law (:class:`solvers.planners.nmpc.NMPCLaw`, ``nmpc_intervals`` intervals) runs
     its closed loop on ``nmpc_case`` (paper case 3, noise-free, the reference simulator); each
     update's warm re-solve (the shifted primal-dual start, IPOPT ``warm_start_init_point``) is
     the candidate. At ``nmpc_cold_updates`` evenly spaced updates the same NLP (the same
@@ -784,7 +784,7 @@ def bench_nmpc_update(cfg, emit):
     where the cold solve reached the warm plan's local optimum (the note counts the updates
     where it converged to another one: a cold start does not know which winding the loop is
     following). Target: median warm re-solve <= 20 ms and ratio >= 5."""
-    from solvers.laws.nmpc import NMPCLaw
+    from solvers.planners.nmpc import NMPCLaw
     from solvers.optimal_control.receding import RecedingNLP
     from solvers.simulators.simulate import simulate
 

@@ -5,7 +5,9 @@
 - :mod:`solvers.laws`: the closed-loop slew laws (Lagrange interpolation, osculating);
 - :mod:`solvers.simulators`: the closed-loop simulators (per-case reference, batched);
 - :mod:`solvers.optimal_control`: the certified optimum, its transcriptions and analyses
-  (CasADi, cvxpy), imported only by the code that needs them.
+  (CasADi, cvxpy), imported only by the code that needs them;
+- :mod:`solvers.planners`: the planning laws (``tvlqr``, ``nmpc``), which plan with
+  :mod:`solvers.optimal_control` and obey the law contract of :mod:`solvers.laws.base`.
 
 No module outside :mod:`solvers.optimal_control` imports casadi, cvxpy or matplotlib
 (tests/test_layers.py checks it in a fresh interpreter).

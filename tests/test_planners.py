@@ -5,7 +5,7 @@ References and where they come from:
 * J* is the certified minimum-torque optimum of the case
   (:func:`solvers.optimal_control.optimum.solve_optimum`, default options), solved once per
   case in this module (:func:`optimum_once`, which the laws are made to call as well);
-* the linearisation of the tracking error (:func:`solvers.laws.tvlqr.error_dynamics`) is checked
+* the linearisation of the tracking error (:func:`solvers.planners.tvlqr.error_dynamics`) is checked
   against finite differences of the nonlinear error dynamics, written here from first
   principles: quaternions propagated exactly for a constant rate over a short time, Euler's
   equation with bias (:func:`solvers.core.dynamics.angular_acceleration`);
@@ -29,7 +29,7 @@ from solvers.core.attitude import quat_from_rotvec, quat_multiply, rotvec_from_q
 from solvers.core.case import Case  # noqa: E402
 from solvers.core.dynamics import angular_acceleration  # noqa: E402
 from solvers.laws import resolve_law  # noqa: E402
-from solvers.laws.tvlqr import error_dynamics, tracking_error  # noqa: E402
+from solvers.planners.tvlqr import error_dynamics, tracking_error  # noqa: E402
 from solvers.simulators.batch import simulate_batch  # noqa: E402
 from solvers.simulators.loop import SimulationOptions  # noqa: E402
 from solvers.simulators.simulate import simulate  # noqa: E402
@@ -208,7 +208,7 @@ def test_tvlqr_tracks_the_optimum_of_paper_3_on_both_simulators(paper_cases, opt
 def test_tvlqr_gain_is_the_riccati_solution(optimum_once):
     from scipy.linalg import solve_continuous_are
 
-    from solvers.laws.tvlqr import TVLQRLaw, bryson_weights
+    from solvers.planners.tvlqr import TVLQRLaw, bryson_weights
 
     case = short_case()
     law = TVLQRLaw(case)
@@ -247,7 +247,7 @@ def test_tvlqr_without_a_certified_optimum_is_not_applicable(monkeypatch):
 # nmpc
 # ---------------------------------------------------------------------------------------------
 def test_nmpc_on_a_short_slew_is_the_optimum(optimum_once):
-    from solvers.laws.nmpc import NMPCLaw
+    from solvers.planners.nmpc import NMPCLaw
 
     case = short_case()
     opt = optimum_once(case)
@@ -266,7 +266,7 @@ def test_nmpc_on_a_short_slew_is_the_optimum(optimum_once):
 
 
 def test_nmpc_with_a_box_limit_plans_under_the_bound():
-    from solvers.laws.nmpc import NMPCLaw
+    from solvers.planners.nmpc import NMPCLaw
 
     case = box_limited_case()
     law = NMPCLaw(case)

@@ -62,8 +62,8 @@ BUILTIN_LAWS = {
     "osculating-fd": "solvers.laws.osculating_fd:OsculatingFDLaw",
     "quaternion-feedback": "solvers.laws.quaternion_feedback:QuaternionFeedbackLaw",
     "eigen-axis-ramp": "solvers.laws.eigen_axis_ramp:EigenAxisRampLaw",
-    "tvlqr": "solvers.laws.tvlqr:TVLQRLaw",
-    "nmpc": "solvers.laws.nmpc:NMPCLaw",
+    "tvlqr": "solvers.planners.tvlqr:TVLQRLaw",
+    "nmpc": "solvers.planners.nmpc:NMPCLaw",
 }
 #: The built-in laws' names.
 LAW_NAMES = tuple(BUILTIN_LAWS)

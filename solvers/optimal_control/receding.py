@@ -1,7 +1,7 @@
 """Planning building blocks of the planning laws: a plan's collocation polynomials, and the
 minimum-torque NLP from a measured state over the remaining time, built once, re-solved warm.
 
-Two public pieces, used by :mod:`solvers.laws.tvlqr` and :mod:`solvers.laws.nmpc` (which import
+Two public pieces, used by :mod:`solvers.planners.tvlqr` and :mod:`solvers.planners.nmpc` (which import
 this module lazily, inside their constructors: it imports CasADi):
 
 :class:`CollocationPlan`

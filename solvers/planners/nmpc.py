@@ -105,7 +105,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import SlewLaw
+from ..laws.base import SlewLaw
 
 __all__ = ["NMPCLaw"]
 

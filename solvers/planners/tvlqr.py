@@ -84,7 +84,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.attitude import quat_conjugate, quat_multiply, rotvec_from_quat, skew
-from .base import SlewLaw, divergence_reasons
+from ..laws.base import SlewLaw, divergence_reasons
 
 __all__ = ["TVLQRLaw", "error_dynamics", "tracking_error", "bryson_weights",
            "DIVERGENCE_ANGLE"]
