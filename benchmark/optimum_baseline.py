@@ -36,9 +36,9 @@ from solvers.optimal_control.optimum import (OptimumOptions, OptimumResult, cons
 from solvers.optimal_control.problem import (SlewParameters, dynamics_residual,
                                              initial_conditions, norm_bound_constraint,
                                              running_cost, state_derivative, terminal_conditions)
-from solvers.optimal_control.transcription_lgr import (LGRTranscription, bound_points,
-                                                       lagrange_basis_matrix, nlp_ipopt_options,
-                                                       radau_data)
+from solvers.optimal_control.transcriptions.base import nlp_ipopt_options
+from solvers.optimal_control.transcriptions.lgr import (LGRTranscription, bound_points,
+                                                        lagrange_basis_matrix, radau_data)
 
 __all__ = ["solve_optimum_baseline"]
 

@@ -317,21 +317,19 @@ def _split(solves, build_seconds, wall, builds=None):
 def _clear_nlp_caches():
     """Forget every built NLP (and the second-order check's derivatives), so that the next
     timed run pays its builds."""
-    from solvers.optimal_control import transcription_hs, transcription_lgr
+    from solvers.optimal_control.transcriptions import clear_built_nlps
 
-    transcription_lgr._CACHE.clear()
-    transcription_lgr._DERIVATIVES.clear()
-    transcription_hs._CACHE.clear()
+    clear_built_nlps()
 
 
 def _run_candidate(case, options, cold=True):
     """solve_optimum (from cold NLP caches if ``cold``), every build and IPOPT solve recorded."""
-    from solvers.optimal_control import optimum, transcription_hs, transcription_lgr
+    from solvers.optimal_control import backend, optimum
 
     if cold:
         _clear_nlp_caches()
     solves, builds = [], []
-    orig_solve, orig_lgr, orig_hs = optimum._solve_nlp, optimum.get_lgr, optimum.get_hs
+    orig_solve, orig_lgr, orig_hs = backend.solve_nlp, backend.get_lgr, backend.get_hs
 
     def solve_nlp(solver, x0, p, lbg, ubg):
         r = orig_solve(solver, x0, p, lbg, ubg)
@@ -347,14 +345,14 @@ def _run_candidate(case, options, cold=True):
             return out
         return inner
 
-    optimum._solve_nlp = solve_nlp
-    optimum.get_lgr, optimum.get_hs = timed(orig_lgr, "lgr"), timed(orig_hs, "hermite_simpson")
+    backend.solve_nlp = solve_nlp
+    backend.get_lgr, backend.get_hs = timed(orig_lgr, "lgr"), timed(orig_hs, "hermite_simpson")
     try:
         t0 = time.perf_counter()
         result = optimum.solve_optimum(case, options)
         wall = time.perf_counter() - t0
     finally:
-        optimum._solve_nlp, optimum.get_lgr, optimum.get_hs = orig_solve, orig_lgr, orig_hs
+        backend.solve_nlp, backend.get_lgr, backend.get_hs = orig_solve, orig_lgr, orig_hs
     return result, _split(solves, sum(b["seconds"] for b in builds), wall, builds)
 
 
@@ -630,9 +628,10 @@ def bench_sweep_optimum(cfg, emit):
 
 
 def bench_mesh_scaling(cfg, emit, case, options):
-    from solvers.optimal_control.optimum import (_solve_nlp, _trajectory_to_lgr, initial_guesses)
+    from solvers.optimal_control.guesses import initial_guesses, trajectory_to_lgr
     from solvers.optimal_control.problem import scaled_parameters
-    from solvers.optimal_control.transcription_lgr import get_lgr
+    from solvers.optimal_control.transcriptions.base import solve_nlp
+    from solvers.optimal_control.transcriptions.lgr import get_lgr
 
     ipopt = options.ipopt_options()
     guesses = initial_guesses(case, case.qT, case.wT, (0, -1))
@@ -645,8 +644,8 @@ def bench_mesh_scaling(cfg, emit, case, options):
         t0 = time.perf_counter()
         tr = get_lgr(N, options.degree, ipopt)
         build = time.perf_counter() - t0
-        x0, _ = _trajectory_to_lgr(tr, traj, case)
-        r = _solve_nlp(tr.solver, x0, p, tr.lbg, tr.ubg)
+        x0, _ = trajectory_to_lgr(tr, traj, case)
+        r = solve_nlp(tr.solver, x0, p, tr.lbg, tr.ubg)
         st = tr.solver.stats()
         rows.append(dict(N=N, build_seconds=build, solve_seconds=r["seconds"],
                          iterations=r["iterations"], status=r["status"],

@@ -21,8 +21,8 @@ FORBIDDEN = ("casadi", "cvxpy", "matplotlib")
 # the optimal-control side: allowed to import CasADi and cvxpy
 OPTIMAL_CONTROL = (
     "solvers.optimal_control.optimum",
-    "solvers.optimal_control.transcription_lgr",
-    "solvers.optimal_control.transcription_hs",
+    "solvers.optimal_control.transcriptions.lgr",
+    "solvers.optimal_control.transcriptions.hermite_simpson",
     "solvers.optimal_control.convex",
     "solvers.optimal_control.optimum_sensitivity",
 )
@@ -68,3 +68,23 @@ def test_the_check_sees_casadi_when_the_optimum_is_imported():
 def test_the_optimal_control_side_names_real_modules():
     names = {info.name for info in pkgutil.walk_packages(solvers.__path__, "solvers.")}
     assert set(OPTIMAL_CONTROL) <= names
+
+
+def test_plain_laws_import_neither_optimal_control_nor_planners():
+    """Layer rule: a module of ``solvers.laws`` imports only ``solvers.core`` (and its own
+    package); the planners, which plan with the optimal-control layer, live in
+    ``solvers.planners``. Checked on the source, so lazy imports inside functions count."""
+    import ast
+
+    offenders = []
+    for path in sorted((ROOT / "solvers" / "laws").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                name = ("." * node.level) + (node.module or "")
+            elif isinstance(node, ast.Import):
+                name = ",".join(a.name for a in node.names)
+            else:
+                continue
+            if "optimal_control" in name or "planners" in name:
+                offenders.append(f"{path.name}: {name}")
+    assert not offenders, offenders

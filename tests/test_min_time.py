@@ -207,17 +207,18 @@ def test_the_switching_function_check_can_fail():
     # the minimum-principle check of the switch-time stage on the analytic norm-bound slew: 0
     # with the multipliers IPOPT returns, and clearly violated with the multipliers reversed
     # (the torque would then maximise the Hamiltonian: the time-maximal direction)
-    from solvers.optimal_control import min_time as mt
+    from solvers.optimal_control import min_time_collocation as stage_1
+    from solvers.optimal_control import min_time_switching as stage_2
 
     case = _rest_to_rest([10.0] * 3, [0, 0, 1], math.radians(100), 2.0)
     opt = MinTimeOptions(signs=(1,), starts=0, refinements=1)
-    col, _ = mt._collocate(case, 1, opt)
-    stage, message = mt._switch_time_stage(col, opt)
+    col, _ = stage_1._collocate(case, 1, opt)
+    stage, message = stage_2._switch_time_stage(col, opt)
     assert stage is not None, message
-    violation, checked = mt._switching_function_violation(col, stage, opt)
+    violation, checked = stage_2._switching_function_violation(col, stage, opt)
     assert violation < 1e-9 and checked > 0
     reversed_stage = {**stage, "lam": -stage["lam"]}
-    assert mt._switching_function_violation(col, reversed_stage, opt)[0] > 1.0
+    assert stage_2._switching_function_violation(col, reversed_stage, opt)[0] > 1.0
 
 
 def test_a_slew_that_starts_at_its_target_takes_no_time():

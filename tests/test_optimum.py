@@ -16,7 +16,7 @@ from solvers.core.attitude import eigen_angle, quat_from_rotvec  # noqa: E402
 from solvers.core.case import Case  # noqa: E402
 from solvers.core.dynamics import angular_acceleration, quat_derivative  # noqa: E402
 from solvers.optimal_control.optimum import OptimumOptions, OptimumResult, solve_optimum  # noqa: E402
-from solvers.optimal_control.transcription_lgr import get_lgr  # noqa: E402
+from solvers.optimal_control.transcriptions.lgr import get_lgr  # noqa: E402
 
 I_SPHERE = 1000.0  # kg m^2, spherical test bodies (the paper cases' own moment is 1000 too)
 
@@ -165,7 +165,7 @@ def test_paper_cases_certified(n):
 
 
 def test_nlp_ipopt_options_barrier_only_for_unbounded_nlps():
-    from solvers.optimal_control.transcription_lgr import nlp_ipopt_options
+    from solvers.optimal_control.transcriptions.base import nlp_ipopt_options
 
     ipopt = OptimumOptions().ipopt_options()
     assert ipopt["mumps_permuting_scaling"] == 0 and ipopt["mu_init_unbounded"] == 1e-9

@@ -19,11 +19,13 @@ import pytest
 from benchmark.stress_cases import eigen_axis_cost, stress_cases
 from solvers.core.case import Case
 from solvers.core.gap import cost_floor, cost_scale, relative_change, relative_gap
-from solvers.optimal_control.optimum import (OptimumOptions, _rejection, _trajectory_to_lgr, failed_search,
-                             initial_guesses, mesh_error_estimate, second_order_check,
-                             solve_optimum)
+from solvers.optimal_control.guesses import trajectory_to_lgr
+from solvers.optimal_control.optimum import (OptimumOptions, failed_search, initial_guesses,
+                                             mesh_error_estimate, second_order_check,
+                                             solve_optimum)
 from solvers.optimal_control.problem import scaled_parameters
-from solvers.optimal_control.transcription_lgr import get_lgr
+from solvers.optimal_control.transcriptions.base import rejection
+from solvers.optimal_control.transcriptions.lgr import get_lgr
 
 
 def _about_z(inertia, angle_deg, T=60.0):
@@ -47,7 +49,7 @@ def _eigen_axis_stationary_point(case):
     options = OptimumOptions()
     tr = get_lgr(options.mesh_intervals, options.degree, options.ipopt_options())
     sign, traj = initial_guesses(case, case.qT, case.wT)["eigen[+0]"]
-    x0, _ = _trajectory_to_lgr(tr, traj, case)
+    x0, _ = trajectory_to_lgr(tr, traj, case)
     p = scaled_parameters(case.inertia, case.momentum_bias, case.duration, case.q0, case.w0,
                           sign * case.qT, case.wT)[0]
     sol = tr.solver(x0=x0, p=p, lbg=tr.lbg, ubg=tr.ubg)
@@ -138,11 +140,11 @@ def test_relative_gap_floor_and_excess():
 def test_failure_message_never_gives_success_as_reason():
     records = [dict(guess="a", sign=1, J=1.0, status="Solved_To_Acceptable_Level",
                     iterations=3, converged=False,
-                    rejected=_rejection({"status": "Solved_To_Acceptable_Level",
+                    rejected=rejection({"status": "Solved_To_Acceptable_Level",
                                          "x": np.zeros(3), "f": 1.0, "g_viol": 1e-3})),
                dict(guess="b", sign=1, J=1.0, status="Maximum_Iterations_Exceeded",
                     iterations=3, converged=False,
-                    rejected=_rejection({"status": "Maximum_Iterations_Exceeded"}))]
+                    rejected=rejection({"status": "Maximum_Iterations_Exceeded"}))]
     msg = failed_search(records, 6, 0.0, OptimumOptions()).message
     assert "a: IPOPT exit Solved_To_Acceptable_Level but the constraint violation 1.00e-03" in msg
     assert "b: IPOPT exit Maximum_Iterations_Exceeded" in msg
@@ -190,7 +192,7 @@ def test_second_order_check_against_dense_null_space():
     """Sparse sensitivity reduction against a dense SVD null space and dense least squares."""
     import scipy.linalg as sl
 
-    from solvers.optimal_control.transcription_lgr import get_lgr_derivatives
+    from solvers.optimal_control.transcriptions.lgr import get_lgr_derivatives
 
     case = _about_z([10.0, 20.0, 30.0], 150.0)
     tr, x, p, _ = _eigen_axis_stationary_point(case)

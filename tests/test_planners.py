@@ -158,7 +158,7 @@ def test_error_dynamics_are_vectorised_over_reference_rates():
 # The plan: the optimum's collocation polynomials
 # ---------------------------------------------------------------------------------------------
 def test_collocation_plan_is_the_optimums_polynomials(optimum_once):
-    from solvers.optimal_control.receding import CollocationPlan
+    from solvers.optimal_control.collocation_plan import CollocationPlan
 
     case = short_case()
     opt = optimum_once(case)

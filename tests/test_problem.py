@@ -138,8 +138,8 @@ def test_both_transcriptions_fill_exactly_their_bound_rows(kind):
     # midpoint of Hermite-Simpson (2 N + 1); every row before them keeps the bounds the NLP
     # was built with
     from solvers.optimal_control.optimum import OptimumOptions
-    from solvers.optimal_control.transcription_hs import get_hs
-    from solvers.optimal_control.transcription_lgr import get_lgr
+    from solvers.optimal_control.transcriptions.hermite_simpson import get_hs
+    from solvers.optimal_control.transcriptions.lgr import get_lgr
 
     _, scale = SlewParameters.scaled(INERTIA, BIAS, T, [0, 0, 0, 1], np.zeros(3),
                                      [0, 0, 0, 1], np.zeros(3))

@@ -7,7 +7,7 @@ Reference values and their sources:
   kinematics by a complex-step derivative of the exact exponential ``q0 (x) exp(omega t)`` of
   a constant body rate (analytic), Euler's equations (Eq 53) by ``np.linalg.solve`` and
   ``np.cross`` (not the project's code);
-* ``_resimulate`` against a plain reference integration written here with the array functions
+* ``resimulate`` (:mod:`solvers.optimal_control.certify`) against a plain reference integration written here with the array functions
   and the Lagrange form of the torque polynomials (``LGRTranscription.evaluate``), on the
   paper's cases (and one with a momentum bias) at their optima.
 """
@@ -172,12 +172,12 @@ def test_torque_free_coast_equals_the_array_path():
 
 
 # ---------------------------------------------------------------------------------------------
-# _resimulate against a reference integration
+# resimulate against a reference integration
 # ---------------------------------------------------------------------------------------------
 def _reference_resimulation(case, tr, x):
     """The re-integration written plainly: the torque polynomials in Lagrange form, the array
-    dynamics, DOP853 at the tolerances of _resimulate, interval by interval."""
-    from solvers.optimal_control.transcription_lgr import lagrange_basis_matrix
+    dynamics, DOP853 at the tolerances of resimulate, interval by interval."""
+    from solvers.optimal_control.transcriptions.lgr import lagrange_basis_matrix
 
     T, N = case.duration, tr.N
     ic = float(np.trace(case.inertia) / 3.0)
@@ -206,7 +206,7 @@ def _reference_resimulation(case, tr, x):
 def optima(paper_cases):
     """Paper cases (and paper-1 with a momentum bias) at their optima on the search mesh."""
     from solvers.optimal_control.optimum import OptimumOptions, solve_optimum
-    from solvers.optimal_control.transcription_lgr import get_lgr
+    from solvers.optimal_control.transcriptions.lgr import get_lgr
 
     options = OptimumOptions(search=False, refine=False, second_transcription=False,
                              second_order=False)
@@ -223,10 +223,10 @@ def optima(paper_cases):
 
 @pytest.mark.parametrize("name", ["paper-1", "paper-2", "paper-3", "paper-1-bias"])
 def test_resimulate_against_a_reference_integration(optima, name):
-    from solvers.optimal_control.optimum import _resimulate
+    from solvers.optimal_control.certify import resimulate
 
     case, tr, x, qT, J = optima[name]
-    got = _resimulate(case, tr, x, qT, case.wT)
+    got = resimulate(case, tr, x, qT, case.wT)
     y = _reference_resimulation(case, tr, x)
     assert got["J"] == pytest.approx(y[7], rel=1e-12, abs=0)
     assert got["J"] == pytest.approx(J, rel=1e-6)  # and it is the optimum's cost
@@ -257,8 +257,8 @@ def _dense_second_order(N, degree, x, p, generators=(), bound=None):
 def _dense_second_order_figures(N, degree, x, p, generators, bound):
     import scipy.linalg as sl
 
-    from solvers.optimal_control.optimum import _active_bound_rows
-    from solvers.optimal_control.transcription_lgr import get_lgr_derivatives
+    from solvers.optimal_control.second_order import active_bound_rows
+    from solvers.optimal_control.transcriptions.lgr import get_lgr_derivatives
 
     fun = get_lgr_derivatives(N, degree, None if bound is None else bound.kind)
     m = fun.size1_out(1)
@@ -266,7 +266,7 @@ def _dense_second_order_figures(N, degree, x, p, generators, bound):
     grad = grad.ravel()
     n_states = 7 * (N * degree + 1)
     n_base = n_states + 7
-    active = (np.zeros(0, int) if bound is None else _active_bound_rows(N, degree, x, bound)[0])
+    active = (np.zeros(0, int) if bound is None else active_bound_rows(N, degree, x, bound)[0])
     rows = np.concatenate([np.arange(n_base - 1), n_base + active])
     A = A_all[rows]
     if active.size:  # A A^T singular: LAPACK least squares (minimum norm)
@@ -360,7 +360,7 @@ def test_second_order_check_at_a_saddle():
     from test_optimum_stress import _about_z, _eigen_axis_stationary_point
 
     from solvers.optimal_control.optimum import second_order_check
-    from solvers.optimal_control.transcription_lgr import get_lgr_derivatives
+    from solvers.optimal_control.transcriptions.lgr import get_lgr_derivatives
 
     tr, x, p, _ = _eigen_axis_stationary_point(_about_z([10.0, 20.0, 30.0], 150.0))
     got = second_order_check(tr.N, tr.degree, x, p)
@@ -377,11 +377,11 @@ def test_second_order_check_with_a_flat_symmetry_generator():
     """A disk (I1 = I2) slewing 150 deg about its symmetry axis leaves the eigen-axis, so its
     optima are a family (rotations about the axis): one flat generator."""
     from solvers.core.case import Case
-    from solvers.optimal_control.optimum import (OptimumOptions, _symmetry_generator,
-                                                 second_order_check, solve_optimum,
-                                                 symmetry_axes)
+    from solvers.optimal_control.optimum import (OptimumOptions, second_order_check,
+                                                 solve_optimum, symmetry_axes)
+    from solvers.optimal_control.second_order import symmetry_generator
     from solvers.optimal_control.problem import scaled_parameters
-    from solvers.optimal_control.transcription_lgr import get_lgr
+    from solvers.optimal_control.transcriptions.lgr import get_lgr
 
     half = np.radians(150.0) / 2
     case = Case.build("disk-z", [10.0, 10.0, 19.8], 60.0, 1.0, [0, 0, 0, 1], [0, 0, 0],
@@ -393,7 +393,7 @@ def test_second_order_check_with_a_flat_symmetry_generator():
     qT = sol["sign"] * case.qT
     p = scaled_parameters(case.inertia, case.momentum_bias, case.duration, case.q0, case.w0,
                           qT, case.wT)[0]
-    generators = [_symmetry_generator(tr, sol["x"], a, case.q0)
+    generators = [symmetry_generator(tr, sol["x"], a, case.q0)
                   for a in symmetry_axes(case, qT, case.wT)]
     got = second_order_check(tr.N, tr.degree, sol["x"], p, generators)
     ref = _dense_second_order(tr.N, tr.degree, sol["x"], p, generators)

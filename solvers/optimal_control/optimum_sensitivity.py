@@ -7,7 +7,7 @@ the optimal value is the partial derivative of the Lagrangian (envelope theorem)
 
 which IPOPT/CasADi return as the ``lam_p`` output of ``nlpsol`` (sign checked against finite
 differences in tests/test_sensitivity.py: ``d f*/dp = -lam_p`` in CasADi's convention, see
-:data:`LAM_P_SIGN`). The NLP is :mod:`solvers.optimal_control.transcription_lgr` (not modified here), whose
+:data:`LAM_P_SIGN`). The NLP is :mod:`solvers.optimal_control.transcriptions.lgr` (not modified here), whose
 parameters are scaled (:mod:`solvers.optimal_control.problem`): ``p = [I/I_c, h T/I_c, q0, T w0,
 +-qT, T wT, (I/I_c)^-1]`` with ``I_c = trace(I)/3`` (the LGR NLP does not use the last, derived
 field, whose multiplier is zero),
@@ -39,9 +39,10 @@ import numpy as np
 
 from ..core.actuator import ActuatorLimit
 from ..core.attitude import quat_multiply
-from .optimum import OptimumOptions, _trajectory_to_lgr
+from .guesses import trajectory_to_lgr
+from .options import OptimumOptions
 from .problem import ControlBound, Scale, scaled_parameters
-from .transcription_lgr import get_lgr
+from .transcriptions.lgr import get_lgr
 
 __all__ = ["optimum_sensitivity", "resolve_J", "format_markdown", "PARAMETERS", "LAM_P_SIGN",
            "bound_parameters"]
@@ -153,7 +154,7 @@ def _setup(case, optimum):
     limit = getattr(case, "actuator", None)
     tr = get_lgr(N, options.degree, options.ipopt_options(),
                  bound_kind=None if limit is None else limit.kind)
-    x0, _ = _trajectory_to_lgr(tr, optimum.trajectory, case)
+    x0, _ = trajectory_to_lgr(tr, optimum.trajectory, case)
     sign = int(data.get("sign") or 1)
     return tr, x0, sign
 

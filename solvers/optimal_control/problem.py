@@ -1,8 +1,8 @@
 """The slew optimal-control problem, defined once: model, boundary conditions, objective, bounds.
 
 Every transcription of slewbench (Legendre-Gauss-Radau collocation,
-:mod:`solvers.optimal_control.transcription_lgr`; Hermite-Simpson,
-:mod:`solvers.optimal_control.transcription_hs`; the ``casadi.Opti`` performance baseline,
+:mod:`solvers.optimal_control.transcriptions.lgr`; Hermite-Simpson,
+:mod:`solvers.optimal_control.transcriptions.hermite_simpson`; the ``casadi.Opti`` performance baseline,
 :mod:`benchmark.optimum_baseline`; the minimum-time problem) builds its NLP from the functions of
 this module and from nothing else: the rigid-body model, the boundary conditions, the objective
 and the control bounds exist here only. The functions take and return CasADi expressions of any
@@ -76,7 +76,7 @@ __all__ = ["STATE_SIZE", "CONTROL_SIZE", "PARAMETER_LAYOUT", "N_PARAMETERS", "Sl
            "rate_derivative", "state_derivative", "dynamics_residual", "dynamics_function",
            "initial_conditions", "terminal_conditions", "running_cost",
            "norm_bound_constraint", "control_bound_rows", "scaled_parameters",
-           "with_bound_rows", "ConstraintBoundsMixin"]
+           "with_bound_rows", "SlewProblem"]
 
 #: Rows of the scaled state ``S``: quaternion ``[x, y, z, w]`` (4), then ``W = T_ref omega`` (3).
 STATE_SIZE = 7
@@ -207,7 +207,7 @@ class SlewParameters:
             ``I_c`` and ``T_ref``.
         """
         inertia = np.asarray(inertia, dtype=float)
-        scale = Scale(float(np.trace(inertia) / 3.0), float(reference_time))
+        scale = Scale.of(inertia, reference_time)
         ic, T = scale.inertia, scale.time
         In = inertia / ic
         params = cls(In, np.asarray(bias, dtype=float) * T / ic, np.asarray(q0, dtype=float),
@@ -241,6 +241,24 @@ class Scale:
 
     inertia: float
     time: float
+
+    @classmethod
+    def of(cls, inertia, reference_time) -> "Scale":
+        """The scale of a body and a reference time.
+
+        Parameters
+        ----------
+        inertia : array_like, shape (3, 3)
+            Inertia ``I`` (kg m^2, body axes).
+        reference_time : float
+            ``T_ref`` (s).
+
+        Returns
+        -------
+        Scale
+            ``I_c = trace(I) / 3`` and ``T_ref``.
+        """
+        return cls(float(np.trace(np.asarray(inertia, dtype=float)) / 3.0), float(reference_time))
 
     @property
     def cost(self) -> float:
@@ -338,30 +356,125 @@ class ControlBound:
         return np.max(np.abs(U) / np.asarray(self.box, dtype=float)[:, None], axis=0)
 
 
-class ConstraintBoundsMixin:
-    """``constraint_bounds`` of a built NLP of the slew: its ``lbg``, ``ubg`` with the
-    control-bound rows (every row after ``n_base_constraints``) filled in for a case.
+@dataclasses.dataclass(frozen=True)
+class SlewProblem:
+    """One slew as an optimal-control problem, built once from a case: what every consumer
+    (the optimum, its bounded variant, the minimum time, the sensitivities, the receding
+    re-solves) starts from.
 
-    The transcriptions (:mod:`solvers.optimal_control.transcription_lgr`,
-    :mod:`solvers.optimal_control.transcription_hs`) mix it in; each gives ``lbg``, ``ubg``,
-    ``bound_kind`` and its own ``n_base_constraints``.
+    The dynamics, boundary conditions, objective and path constraints are those of this
+    module (:func:`dynamics_function`, :func:`initial_conditions`, :func:`terminal_conditions`,
+    :func:`running_cost`, :func:`control_bound_rows`); a :class:`SlewProblem` holds the case's
+    data for them: the target, the scale of the scaled variables, the scaled control bound,
+    and which problem it is (fixed or free final time, minimum torque or minimum time).
+
+    Attributes
+    ----------
+    case : Case
+        The slew (body, ``q0``, ``w0``, duration, actuator).
+    qT : ndarray, shape (4,)
+        Target attitude ``[x, y, z, w]`` (unit, inertial to body); the reference of a target
+        sign ``+-1``.
+    wT : ndarray, shape (3,)
+        Target body rate (rad/s, body axes).
+    scale : Scale
+        ``I_c`` and the reference time ``T_ref`` (the duration of a fixed-time problem, a
+        guess of the minimum time of a free-time one).
+    bound : ControlBound or None
+        The scaled control bound of ``case.actuator``.
+    objective : str
+        ``"min_torque"`` (``integral M.M dt``) or ``"min_time"``.
+    free_time : bool
+        Whether the final time is a decision variable (``T = s T_ref``).
     """
 
-    def constraint_bounds(self, bound: "ControlBound | None"):
-        """``(lbg, ubg)`` of this NLP for a case's control bound.
+    case: Any
+    qT: np.ndarray
+    wT: np.ndarray
+    scale: Scale
+    bound: ControlBound | None
+    objective: str = "min_torque"
+    free_time: bool = False
+
+    @classmethod
+    def from_case(cls, case, terminal=None) -> "SlewProblem":
+        """The fixed-time minimum-torque problem of a case (Eq 52, 53).
 
         Parameters
         ----------
-        bound : ControlBound or None
-            The scaled bound (its kind must be the NLP's ``bound_kind``).
+        case : Case
+        terminal : (qT, wT), optional
+            Overrides the case's target (quaternion ``[x, y, z, w]`` inertial to body,
+            normalised here; body rate rad/s), e.g. the state a law actually reached.
 
         Returns
         -------
-        lbg, ubg : ndarray
-            Copies of ``lbg``, ``ubg`` with the control-bound rows filled in.
+        SlewProblem
         """
-        return with_bound_rows(self.lbg, self.ubg, self.n_base_constraints, self.bound_kind,
-                               bound)
+        qT, wT = (case.qT, case.wT) if terminal is None else terminal
+        qT = np.asarray(qT, float) / np.linalg.norm(qT)
+        wT = np.asarray(wT, float)
+        scale = Scale.of(case.inertia, case.duration)
+        return cls(case, qT, wT, scale,
+                   ControlBound.from_actuator(getattr(case, "actuator", None), scale))
+
+    @classmethod
+    def minimum_time(cls, case, reference_time, q_target) -> "SlewProblem":
+        """The free-time minimum-time problem of a case under its actuator limit.
+
+        Parameters
+        ----------
+        case : Case
+            With an actuator limit.
+        reference_time : float
+            ``T_ref`` (s), a guess of the minimum time.
+        q_target : array_like, shape (4,)
+            The signed target attitude ``[x, y, z, w]`` (inertial to body), taken as given.
+
+        Returns
+        -------
+        SlewProblem
+        """
+        scale = Scale.of(case.inertia, reference_time)
+        return cls(case, np.asarray(q_target, dtype=float), np.asarray(case.wT, dtype=float),
+                   scale, ControlBound.from_actuator(case.actuator, scale), "min_time", True)
+
+    @property
+    def duration(self) -> float:
+        """The case's duration T (s)."""
+        return self.case.duration
+
+    @property
+    def bound_kind(self) -> str | None:
+        """``None``, ``"box"`` or ``"norm"``: the control-bound variant of the NLPs."""
+        return None if self.bound is None else self.bound.kind
+
+    @property
+    def cost_floor(self) -> float:
+        """The cost floor of relative cost figures (:func:`solvers.core.gap.cost_floor`)."""
+        from ..core.gap import cost_floor
+
+        return cost_floor(self.case.inertia, self.case.duration)
+
+    def parameters(self, sign: int) -> np.ndarray:
+        """The NLP parameters towards the target ``sign * qT`` (:func:`scaled_parameters`).
+
+        Parameters
+        ----------
+        sign : int
+            +1 or -1.
+
+        Returns
+        -------
+        ndarray, shape (N_PARAMETERS,)
+        """
+        c = self.case
+        if self.free_time:
+            params, _ = SlewParameters.scaled(c.inertia, c.momentum_bias, self.scale.time,
+                                              c.q0, c.w0, sign * self.qT, self.wT)
+            return params.vector()
+        return scaled_parameters(c.inertia, c.momentum_bias, self.case.duration, c.q0, c.w0,
+                                 sign * self.qT, self.wT)[0]
 
 
 def with_bound_rows(lbg, ubg, n_base: int, nlp_bound_kind, bound: "ControlBound | None"):

@@ -152,7 +152,7 @@ class NMPCLaw(SlewLaw):
     def __init__(self, cases, intervals=10, degree=5, min_horizon=None, hold="polynomial",
                  tol=1e-10, max_iter=100):
         super().__init__(cases)
-        from ..optimal_control.receding import CollocationPlan
+        from ..optimal_control.collocation_plan import CollocationPlan
 
         b = self.cases
         T, dt = b.duration, b.sample_period

@@ -15,7 +15,7 @@ Plan
     :class:`~solvers.optimal_control.optimum.OptimumOptions`; the NLPs are built once per
     process by the optimal-control layer). The reference ``q_ref(t)``, ``w_ref(t)``,
     ``M_ref(t)`` is the optimum's *continuous* solution, its collocation polynomials on the
-    final mesh (:class:`solvers.optimal_control.receding.CollocationPlan`), not an interpolation
+    final mesh (:class:`solvers.optimal_control.collocation_plan.CollocationPlan`), not an interpolation
     of samples: noise-free and with the exact model the body follows it to the collocation
     error (the feedback only corrects that), and the closed loop is within 1e-7 of J* on the
     paper's cases.
@@ -200,7 +200,7 @@ class TVLQRLaw(SlewLaw):
     def __init__(self, cases, tolerance=0.01, riccati_rtol=1e-8):
         super().__init__(cases)
         from ..optimal_control.optimum import solve_optimum
-        from ..optimal_control.receding import CollocationPlan
+        from ..optimal_control.collocation_plan import CollocationPlan
 
         if not 0.0 < float(tolerance) < 1.0:
             raise ValueError(f"tolerance must be in (0, 1), got {tolerance}")

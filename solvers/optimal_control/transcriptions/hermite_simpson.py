@@ -1,13 +1,13 @@
 """Hermite-Simpson transcription of the minimum-torque slew: the independent cross-check.
 
-The same problem as :mod:`solvers.optimal_control.transcription_lgr`, from the same definition
+The same problem as :mod:`solvers.optimal_control.transcriptions.lgr`, from the same definition
 (:mod:`solvers.optimal_control.problem`: quaternions ``[x, y, z, w]`` scalar last, inertial to
 body, body rates in body axes, the same scaled variables and named parameters), but a different
 discretisation: separated Hermite-Simpson on a uniform mesh of ``N`` segments, state and torque
 at the nodes and at the segment midpoints, the explicit dynamics
 :func:`solvers.optimal_control.problem.state_derivative` (``dW/dtau = In^-1 (U - W x (In W +
 Hn))`` with the parameter ``inertia_inv``), Simpson quadrature of the cost. Its cost converges as ``h^4``, so
-:func:`solvers.optimal_control.optimum` uses two meshes and a Richardson extrapolation.
+:mod:`solvers.optimal_control.certify` uses two meshes and a Richardson extrapolation.
 """
 
 from __future__ import annotations
@@ -17,23 +17,22 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from .problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, ConstraintBoundsMixin,
-                      SlewParameters, control_bound_rows, initial_conditions, running_cost,
-                      state_derivative, terminal_conditions)
-from .transcription_lgr import nlp_ipopt_options
+from ..problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, SlewParameters,
+                       control_bound_rows, running_cost, state_derivative)
+from .base import Transcription, assemble_constraints, nlp_ipopt_options
 
 __all__ = ["HSTranscription", "get_hs"]
 
 
 @dataclasses.dataclass
-class HSTranscription(ConstraintBoundsMixin):
+class HSTranscription(Transcription):
     """Built Hermite-Simpson NLP. Decision vector: states (7, 2N+1) then controls (3, 2N+1),
     column-major, at scaled times ``tau_i = i / (2N)`` (even i: nodes, odd i: midpoints).
 
     The state rows are the quaternion ``[x, y, z, w]`` (inertial to body, norm not
     constrained) and the scaled body rate ``W = T omega`` (rad, body axes); the controls are
     the scaled torque ``U = M T^2 / I_c`` (body axes), as in
-    :mod:`solvers.optimal_control.transcription_lgr`. Built and cached by :func:`get_hs`.
+    :mod:`solvers.optimal_control.transcriptions.lgr`. Built and cached by :func:`get_hs`.
 
     Attributes
     ----------
@@ -62,9 +61,14 @@ class HSTranscription(ConstraintBoundsMixin):
     bound_kind: str | None = None
 
     @property
-    def n_base_constraints(self) -> int:
-        """Rows of the constraints without the control bound: ``14 N + 14``."""
-        return 14 * self.N + 14
+    def n_state_nodes(self) -> int:
+        """State columns: the ``N + 1`` segment ends and the ``N`` midpoints, ``2 N + 1``."""
+        return 2 * self.N + 1
+
+    @property
+    def n_controls(self) -> int:
+        """Control columns, at the same times as the states: ``2 N + 1``."""
+        return 2 * self.N + 1
 
     def times(self) -> np.ndarray:
         """Scaled times of the state and control columns.
@@ -75,46 +79,6 @@ class HSTranscription(ConstraintBoundsMixin):
             ``tau_i = i / (2N)`` in [0, 1] (even ``i``: segment ends, odd ``i``: midpoints).
         """
         return np.linspace(0.0, 1.0, 2 * self.N + 1)
-
-    def pack(self, S, U) -> np.ndarray:
-        """Decision vector from states and controls (the inverse of :meth:`unpack`).
-
-        Parameters
-        ----------
-        S : array_like, shape (7, 2 N + 1)
-            States at :meth:`times`: quaternion ``[x, y, z, w]`` (inertial to body) and
-            ``W = T omega`` (rad, body axes).
-        U : array_like, shape (3, 2 N + 1)
-            Scaled torque ``U = M T^2 / I_c`` (body axes) at :meth:`times`.
-
-        Returns
-        -------
-        ndarray, shape (20 N + 10,)
-            ``S`` then ``U``, each flattened column-major.
-        """
-        return np.concatenate([np.asarray(S, float).ravel(order="F"),
-                               np.asarray(U, float).ravel(order="F")])
-
-    def unpack(self, x):
-        """States and controls of a decision vector (the inverse of :meth:`pack`).
-
-        The returned arrays may share memory with ``x``.
-
-        Parameters
-        ----------
-        x : array_like, shape (20 N + 10,)
-            Decision vector (scaled variables).
-
-        Returns
-        -------
-        S : ndarray, shape (7, 2 N + 1)
-            States at :meth:`times` (quaternion, then ``W = T omega``).
-        U : ndarray, shape (3, 2 N + 1)
-            Scaled torque at :meth:`times`.
-        """
-        n = 2 * self.N + 1
-        x = np.asarray(x, dtype=float).ravel()
-        return x[: 7 * n].reshape((7, n), order="F"), x[7 * n:].reshape((3, n), order="F")
 
 
 def _build(N: int, ipopt_options: dict, bound_kind: str | None = None,
@@ -144,17 +108,9 @@ def _build(N: int, ipopt_options: dict, bound_kind: str | None = None,
     a, m, b = list(range(0, 2 * N, 2)), list(range(1, 2 * N, 2)), list(range(2, 2 * N + 1, 2))
     defects, costs = segment.map(N, "serial")(S[:, a], S[:, m], S[:, b], U[:, a], U[:, m],
                                               U[:, b], ca.repmat(p, 1, N))
-    prm = SlewParameters.from_vector(p)
-    terminal, sign = terminal_conditions(S[:, -1], prm)
-    parts = [initial_conditions(S[:, 0], prm), ca.vec(defects), terminal, sign]
-    n_base = sum(part.shape[0] for part in parts)
-    if bound_kind is not None:
-        parts.append(control_bound_rows(U, bound_kind))
-    g = ca.vertcat(*parts)
-    lbg = np.zeros(g.shape[0])
-    ubg = np.zeros(g.shape[0])
-    ubg[n_base - 1] = np.inf  # scalar part of qTs^-1 q(T) >= 0 selects the sign
-    lbg[n_base:], ubg[n_base:] = -np.inf, np.inf  # control bound: per case
+    g, lbg, ubg, _ = assemble_constraints(
+        S[:, 0], ca.vec(defects), S[:, -1], SlewParameters.from_vector(p),
+        None if bound_kind is None else control_bound_rows(U, bound_kind))
     name = f"hs_N{N}{'_' + bound_kind if bound_kind else ''}{'_expanded' if expanded else ''}"
     solver = ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": ca.sum2(costs), "g": g},
                        {"print_time": False, "expand": bool(expanded),
@@ -178,7 +134,7 @@ def get_hs(N: int, ipopt_options: dict, bound_kind: str | None = None,
         Mesh segments.
     ipopt_options : dict
         IPOPT options baked into the solver (e.g.
-        :meth:`solvers.optimal_control.optimum.OptimumOptions.ipopt_options`); the values must
+        :meth:`solvers.optimal_control.options.OptimumOptions.ipopt_options`); the values must
         be hashable.
     bound_kind : str or None, optional
         ``"box"`` or ``"norm"``: add the control-bound rows (see :class:`HSTranscription`).

@@ -2,7 +2,9 @@
 
 The problem (rigid-body model with momentum bias, boundary conditions, objective, control
 bounds), its scaled variables and its named parameters are those of
-:mod:`solvers.optimal_control.problem`, the one definition every transcription uses. In short:
+:mod:`solvers.optimal_control.problem`, the one definition every transcription uses; the
+decision-vector layout, the constraint assembly and the IPOPT options are those of
+:mod:`.base`. In short:
 quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rates in body axes; time
 ``tau = t / T`` in [0, 1], ``W = T omega``, ``U = M T^2 / I_c`` with ``I_c = trace(I) / 3``;
 ``J = I_c^2 / T^3 * integral_0^1 U.U dtau``. The duration T enters the NLP only through the
@@ -37,13 +39,12 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from .problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, ConstraintBoundsMixin,
-                      SlewParameters, control_bound_rows, dynamics_residual, initial_conditions,
-                      running_cost, scaled_parameters, terminal_conditions)
+from ..problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, SlewParameters,
+                       control_bound_rows, dynamics_residual, running_cost)
+from .base import Transcription, assemble_constraints, nlp_ipopt_options
 
 __all__ = ["LGRTranscription", "get_lgr", "get_lgr_derivatives", "lagrange_basis_matrix",
-           "scaled_parameters", "radau_data", "DENSE_SAMPLES_PER_NODE", "bound_points",
-           "nlp_ipopt_options"]
+           "radau_data", "DENSE_SAMPLES_PER_NODE", "bound_points"]
 
 #: Samples per collocation point of the dense trajectory of an optimum (``10 N d + 1`` uniform
 #: times on [0, 1]); a control bound is enforced at exactly these times (:func:`bound_points`).
@@ -103,7 +104,7 @@ def lagrange_basis_matrix(nodes, x):
 
 
 @dataclasses.dataclass
-class LGRTranscription(ConstraintBoundsMixin):
+class LGRTranscription(Transcription):
     """One built LGR NLP (mesh ``N`` intervals, degree ``d``) and the helpers to use it.
 
     Decision vector layout: states ``S`` (7, N d + 1) column-major (state node ``k d + j`` is
@@ -153,11 +154,6 @@ class LGRTranscription(ConstraintBoundsMixin):
     bound_kind: str | None = None
 
     @property
-    def n_base_constraints(self) -> int:
-        """Rows of the constraints without the control bound: ``7 (N d + 1) + 7``."""
-        return 7 * self.n_state_nodes + 7
-
-    @property
     def n_state_nodes(self) -> int:
         """Number of state nodes ``N d + 1`` (columns of ``S``)."""
         return self.N * self.degree + 1
@@ -192,49 +188,6 @@ class LGRTranscription(ConstraintBoundsMixin):
         """
         h = 1.0 / self.N
         return np.concatenate([k * h + h * self.tau_colloc for k in range(self.N)])
-
-    def pack(self, S, U) -> np.ndarray:
-        """Decision vector from states and controls (the inverse of :meth:`unpack`).
-
-        Parameters
-        ----------
-        S : array_like, shape (7, N d + 1)
-            States at the nodes of :meth:`node_times`: quaternion ``[x, y, z, w]`` (inertial to
-            body) and scaled body rate ``W = T omega`` (rad, body axes).
-        U : array_like, shape (3, N d)
-            Scaled torque ``U = M T^2 / I_c`` (body axes) at the points of
-            :meth:`control_times`.
-
-        Returns
-        -------
-        ndarray, shape (7 (N d + 1) + 3 N d,)
-            ``S`` then ``U``, each flattened column-major.
-        """
-        return np.concatenate([np.asarray(S, float).ravel(order="F"),
-                               np.asarray(U, float).ravel(order="F")])
-
-    def unpack(self, x):
-        """States and controls of a decision vector (the inverse of :meth:`pack`).
-
-        The returned arrays may share memory with ``x``.
-
-        Parameters
-        ----------
-        x : array_like, shape (7 (N d + 1) + 3 N d,)
-            Decision vector (scaled variables).
-
-        Returns
-        -------
-        S : ndarray, shape (7, N d + 1)
-            States at the nodes of :meth:`node_times` (quaternion, then ``W = T omega``).
-        U : ndarray, shape (3, N d)
-            Scaled torque at the points of :meth:`control_times`.
-        """
-        x = np.asarray(x, dtype=float).ravel()
-        ns = 7 * self.n_state_nodes
-        S = x[:ns].reshape((7, self.n_state_nodes), order="F")
-        U = x[ns:].reshape((3, self.n_controls), order="F")
-        return S, U
 
     def evaluate(self, x, tau):
         """Collocation polynomials of the solution ``x`` at scaled times ``tau``.
@@ -393,54 +346,10 @@ def _nlp_expressions(N: int, d: int, mapped: bool, bound_kind: str | None = None
         all_defects = ca.horzcat(*[o[0] for o in outs])
         costs = ca.horzcat(*[o[1] for o in outs])
         bound_rows = ca.horzcat(*[o[2] for o in outs]) if bound_kind is not None else None
-    prm = SlewParameters.from_vector(p)
-    terminal, sign = terminal_conditions(S[:, -1], prm)
-    parts = [initial_conditions(S[:, 0], prm), ca.vec(all_defects), terminal, sign]
-    n_base = sum(part.shape[0] for part in parts)
-    if bound_rows is not None:
-        parts.append(ca.vec(bound_rows))
-    g = ca.vertcat(*parts)
-    lbg = np.zeros(g.shape[0])
-    ubg = np.zeros(g.shape[0])
-    ubg[n_base - 1] = ca.inf  # scalar part of qTs^-1 q(T) >= 0 selects the sign
-    # control-bound rows: unbounded here, filled in per case by constraint_bounds
-    lbg[n_base:], ubg[n_base:] = -ca.inf, ca.inf
+    g, lbg, ubg, _ = assemble_constraints(S[:, 0], ca.vec(all_defects), S[:, -1],
+                                          SlewParameters.from_vector(p),
+                                          None if bound_rows is None else ca.vec(bound_rows))
     return x, p, ca.sum2(costs), g, lbg, ubg, tau, B  # Eq 52 (objective)
-
-
-def nlp_ipopt_options(ipopt_options: dict, bound_kind) -> dict:
-    """IPOPT options of an NLP, from the options of a solve and the NLP's control-bound kind.
-
-    * A bounded NLP relaxes its inequality bounds by 1e-10 (relative) instead of IPOPT's
-      default 1e-8, so that a control bound is met well inside the 1e-8 feasibility test of
-      every solve; its barrier starts at IPOPT's default ``mu_init``.
-    * An NLP without a control bound has one inequality, the sign selection (scalar part of
-      ``qT_s^-1 (x) q(1)`` >= 0). The terminal conditions make that scalar part +1 at every
-      feasible point, so the inequality is never active near a solution and a large initial
-      barrier only spends iterations on its slack: such an NLP takes ``mu_init`` from the
-      pseudo-option ``mu_init_unbounded`` when it is given.
-
-    Parameters
-    ----------
-    ipopt_options : dict
-        The IPOPT options of the solve (:meth:`~solvers.optimal_control.optimum.OptimumOptions.ipopt_options`),
-        optionally with ``mu_init_unbounded`` (not an IPOPT option; removed here).
-    bound_kind : str or None
-        The NLP's control-bound kind (None, ``"box"``, ``"norm"``).
-
-    Returns
-    -------
-    dict
-        A copy, with ``bound_relax_factor`` for a bounded NLP (unless already given), or
-        ``mu_init`` for an unbounded one (unless ``mu_init`` is already given).
-    """
-    opts = dict(ipopt_options)
-    mu_init_unbounded = opts.pop("mu_init_unbounded", None)
-    if bound_kind is not None:
-        opts.setdefault("bound_relax_factor", 1e-10)
-    elif mu_init_unbounded is not None:
-        opts.setdefault("mu_init", float(mu_init_unbounded))
-    return opts
 
 
 def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False,
@@ -505,7 +414,7 @@ def get_lgr(N: int, degree: int, ipopt_options: dict, mapped: bool = False,
         Radau points per interval.
     ipopt_options : dict
         IPOPT options baked into the solver (e.g.
-        :meth:`solvers.optimal_control.optimum.OptimumOptions.ipopt_options`); the values must
+        :meth:`solvers.optimal_control.options.OptimumOptions.ipopt_options`); the values must
         be hashable (they are part of the cache key).
     mapped : bool, optional
         Build with the interval function mapped in MX instead of fully expanded SX.
