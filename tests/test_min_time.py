@@ -13,6 +13,7 @@ Sources of the reference values:
   to rest 150 deg about body x; minimum time 28.6304077 s.
 """
 
+import dataclasses
 import json
 import math
 
@@ -217,7 +218,7 @@ def test_the_switching_function_check_can_fail():
     assert stage is not None, message
     violation, checked = stage_2._switching_function_violation(col, stage, opt)
     assert violation < 1e-9 and checked > 0
-    reversed_stage = {**stage, "lam": -stage["lam"]}
+    reversed_stage = dataclasses.replace(stage, lam=-stage.lam)
     assert stage_2._switching_function_violation(col, reversed_stage, opt)[0] > 1.0
 
 

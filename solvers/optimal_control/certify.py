@@ -36,8 +36,8 @@ __all__ = ["mesh_error_estimate", "observed_order_error", "fine_utilisation", "r
            "certify_resimulation", "hermite_simpson_check", "reintegrate_segments",
            "certify_optimum", "Certification"]
 
-# A change between meshes below this is taken as inside the asymptotic convergence regime, where
-# the Richardson estimate of the finer mesh's error is trusted (see mesh_error_estimate).
+#: A change between meshes below this is taken as inside the asymptotic convergence regime,
+#: where the Richardson estimate of the finer mesh's error is trusted (:func:`mesh_error_estimate`).
 ASYMPTOTIC_CHANGE = 1e-6
 
 
@@ -293,7 +293,8 @@ class Certification:
     peak : dict
         :func:`~.result.peak_torque_figures` of the trajectory.
     final_solution : dict
-        ``N``, ``degree`` and ``x`` of the final mesh (:attr:`OptimumResult.final_solution`).
+        ``N``, ``degree``, ``x`` and ``scale`` of the final mesh
+        (:attr:`OptimumResult.final_solution`).
     """
 
     status: str
@@ -454,4 +455,4 @@ def certify_optimum(problem, options, backend, tr, best_rec, best_x) -> Certific
         "certified" if not problems else "unconverged",
         "all certification checks passed" if not problems else "; ".join(problems),
         float(J_best), rel_error, iterations, resim, J2, traj, cert, peak,
-        {"N": tr.N, "degree": tr.degree, "x": best_x})
+        {"N": tr.N, "degree": tr.degree, "x": best_x, "scale": problem.scale})

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .transcriptions.lgr import DENSE_SAMPLES_PER_NODE
+from .transcriptions.lgr import DENSE_SAMPLES_PER_NODE, lgr_layout
 
 __all__ = ["CollocationPlan"]
 
@@ -181,6 +181,32 @@ class CollocationPlan:
             cs[k] = np.linalg.lstsq(np.vander(u[both] - k, d + 1, increasing=True),
                                     state[both], rcond=None)[0]
         return cls(0.0, float(t[-1]), cs, cu)
+
+    @classmethod
+    def from_final_solution(cls, result) -> "CollocationPlan":
+        """The collocation polynomials of a solved optimum, from its final decision vector.
+
+        The polynomials through the collocation nodes themselves
+        (:attr:`~.result.OptimumResult.final_solution`, :meth:`from_solution`), not a fit to
+        the dense trajectory: the quaternion polynomial is the collocation's own (not
+        normalised), where :meth:`from_optimum` fits the normalised samples.
+
+        Parameters
+        ----------
+        result : OptimumResult
+            A result solved in this process (``final_solution`` is not None).
+
+        Returns
+        -------
+        CollocationPlan
+            On ``[0, T]``.
+        """
+        final = result.final_solution
+        if final is None:
+            raise ValueError(f"the optimum ({result.status}) has no final solution")
+        scale = final["scale"]
+        return cls.from_solution(lgr_layout(final["N"], final["degree"]), final["x"], 0.0,
+                                 scale.time, scale.inertia)
 
     # ------------------------------------------------------------------ evaluation
     def _locate(self, t):

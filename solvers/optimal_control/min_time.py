@@ -266,35 +266,35 @@ def _solve_sign(case, sign, opt):
     col, msg = _collocate(case, sign, opt)
     if col is None:
         return {"sign": sign, "status": "failed", "message": msg}
-    sc = col["sc"]
-    out = {"sign": sign, "col": col, "T_collocation": col["T"], "T_switch_times": math.nan,
-           "local_optima": col["local_optima"]}
+    sc = col.sc
+    out = {"sign": sign, "col": col, "T_collocation": col.T, "T_switch_times": math.nan,
+           "local_optima": col.local_optima}
     problems = []
-    history = col["history"]
+    history = col.history
     mesh_change = (abs(history[-1]["T"] - history[-2]["T"]) / history[-1]["T"]
                    if len(history) > 1 else math.nan)
     checks = {"collocation_mesh": history, "collocation_mesh_change": mesh_change,
-              "collocation_local_optima": col["local_optima"]}
+              "collocation_local_optima": col.local_optima}
     stage = None
     if opt.switch_times:
         stage, stage_msg = _switch_time_stage(col, opt)
         if stage is None:
             problems.append(stage_msg)
     if stage is not None:
-        T_sw = stage["S"] * sc.t_c
+        T_sw = stage.S * sc.t_c
         out["T_switch_times"] = T_sw
-        starts = np.concatenate([[0.0], np.cumsum(stage["D"])[:-1]]) * sc.t_c
+        starts = np.concatenate([[0.0], np.cumsum(stage.D)[:-1]]) * sc.t_c
         phases = [(float(a), float(dj * sc.t_c), (uj * sc.bound).tolist())
-                  for a, dj, uj in zip(starts, stage["D"], stage["u"])]
-        step_change = abs(stage["S_fine"] - stage["S"]) / stage["S"]
+                  for a, dj, uj in zip(starts, stage.D, stage.u)]
+        step_change = abs(stage.S_fine - stage.S) / stage.S
         resim = reintegrate_segments(case, _phase_segments(stage, sc), q_target)
         violation, n_checked = _switching_function_violation(col, stage, opt)
-        rel = abs(col["T"] - T_sw) / T_sw
-        checks.update({"phases": len(stage["D"]), "steps_per_phase": stage["steps"],
+        rel = abs(col.T - T_sw) / T_sw
+        checks.update({"phases": len(stage.D), "steps_per_phase": stage.steps,
                        "step_doubling_change": step_change,
                        "switching_function_violation": violation,
                        "switching_function_steps": n_checked, "resim": resim,
-                       "ipopt": stage["ipopt"]})
+                       "ipopt": stage.ipopt})
         sw_problems = []
         if not step_change <= opt.integration_rtol:
             sw_problems.append(f"T changes by {step_change:.1e} (relative) when the RK steps "
@@ -309,7 +309,7 @@ def _solve_sign(case, sign, opt):
             sw_problems.append(f"the switching function has the wrong sign (violation "
                                f"{violation:.1e}): the structure is not an extremal")
         if not rel <= opt.agreement_rtol:
-            sw_problems.append(f"collocation ({col['T']:.9g} s) and switch-time "
+            sw_problems.append(f"collocation ({col.T:.9g} s) and switch-time "
                                f"({T_sw:.9g} s) estimates differ by {rel:.1e} (relative)")
         out.update({"relative_difference": rel, "phases": phases})
         if not sw_problems:
@@ -334,19 +334,19 @@ def _solve_sign(case, sign, opt):
                             f"{resim['rate_err_T_deg_s']:.1e} deg/s")
     if "phases" not in out:
         bounds, controls, _ = _structure(col, opt)
-        out["phases"] = [(float(a * col["T"]), float((b - a) * col["T"]),
+        out["phases"] = [(float(a * col.T), float((b - a) * col.T),
                           (c * sc.bound).tolist()) for a, b, c in
                          zip(bounds[:-1], bounds[1:], controls)]
     out["checks"] = checks
-    out["interior"] = col.get("interior", _structure(col, opt)[2])
+    out["interior"] = col.interior if col.interior is not None else _structure(col, opt)[2]
     if not col_problems:
         out.update({"status": "certified", "certification": "collocation-refined",
-                    "T": col["T"], "message": "refined collocation"
+                    "T": col.T, "message": "refined collocation"
                     + (f" ({'; '.join(problems)})" if problems else "")})
     else:
         out.update({"status": "unconverged", "certification": "",
                     "T": out["T_switch_times"] if math.isfinite(out["T_switch_times"])
-                    else col["T"], "message": "; ".join(problems + col_problems)})
+                    else col.T, "message": "; ".join(problems + col_problems)})
     return out
 
 

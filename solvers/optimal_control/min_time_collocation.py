@@ -19,7 +19,7 @@ from .transcriptions.base import ACCEPTED_EXITS
 from .transcriptions.free_time import free_time_lgr_nlp, unpack_free_time
 from .transcriptions.lgr import radau_data
 
-__all__ = ["eigen_axis_time"]
+__all__ = ["eigen_axis_time", "Collocation"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -206,8 +206,56 @@ def _best_start(h, d, P, z_eigen, sc, opt):
     return best, results
 
 
+@dataclasses.dataclass
+class Collocation:
+    """A refined free-time collocation towards one target sign (:func:`_collocate`).
+
+    Attributes
+    ----------
+    sign : int
+        Target sign (towards ``sign * qT``).
+    sc : _Scaling
+        The scaling: ``t_c`` (s), bound kind, bound (N m) and ``u_scale``.
+    P : ndarray
+        The slew parameters of the NLP (scaled, :class:`~.problem.SlewParameters` layout).
+    h : ndarray, shape (N,)
+        Interval lengths of the final mesh (scaled time, summing to 1).
+    d : int
+        Radau points per interval.
+    S : float
+        Time-scale multiplier, ``T = S t_c``.
+    X : ndarray, shape (7, N d + 1)
+        Scaled states (quaternion ``[x, y, z, w]`` inertial to body, ``W = t_c omega``).
+    u : ndarray, shape (3, N d)
+        Normalised controls (``|u_i| <= 1`` or ``|u| <= 1``, body axes).
+    T : float
+        The collocation's minimum time (s).
+    history : list of dict
+        Per refinement: ``intervals``, ``T`` (s), ``ipopt`` (exit).
+    local_optima : list of float
+        The distinct times (s) the starts converged to.
+    interior : bool or None
+        Set by the switch-time stage: whether the torque leaves the bound (a singular or
+        interior arc); None before it ran.
+    """
+
+    sign: int
+    sc: _Scaling
+    P: np.ndarray
+    h: np.ndarray
+    d: int
+    S: float
+    X: np.ndarray
+    u: np.ndarray
+    T: float
+    history: list
+    local_optima: list
+    interior: bool | None = None
+
+
 def _collocate(case, sign, opt):
-    """Refined collocation towards ``sign * qT``: returns a dict (or None) and a message."""
+    """Refined collocation towards ``sign * qT``: a :class:`Collocation` (or None) and a
+    message."""
     t_c = _time_scale(case, sign)
     sc, P = _setup(case, t_c, sign * np.asarray(case.qT))
     d = opt.degree
@@ -235,17 +283,16 @@ def _collocate(case, sign, opt):
         z0 = _resample((S, X, u), h, h_new, d)
         h = h_new
     h, S, X, u = prev
-    return {"sign": sign, "sc": sc, "P": P, "h": h, "d": d, "S": S, "X": X, "u": u,
-            "T": S * t_c, "history": history,
-            "local_optima": sorted({round(v * t_c, 9) for v in starts.values()
-                                    if math.isfinite(v)})}, "ok"
+    return Collocation(sign, sc, P, h, d, S, X, u, S * t_c, history,
+                       sorted({round(v * t_c, 9) for v in starts.values()
+                               if math.isfinite(v)})), "ok"
 
 
 def _collocation_segments(col):
     """The collocation torque: per interval the polynomial through its collocation points."""
-    sc, h, d, u = col["sc"], col["h"], col["d"], col["u"]
+    sc, h, d, u = col.sc, col.h, col.d, col.u
     tau, _, _ = radau_data(d)
-    T = col["T"]
+    T = col.T
     segs = []
     for k, hk in enumerate(h):
         vals = (u[:, k * d:(k + 1) * d] * sc.bound[:, None]).T  # (d, 3) N m

@@ -9,6 +9,7 @@ axes; SI units (s, N m).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -19,7 +20,7 @@ from .problem import SlewParameters, terminal_conditions
 from .transcriptions.base import ACCEPTED_EXITS
 from .transcriptions.free_time import phase_nlp, rk4_step
 
-__all__: list = []
+__all__ = ["SwitchTimes"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -32,7 +33,7 @@ def _structure(col, opt):
     control of each phase, and whether the control is *not* piecewise constant on the bound:
     away from the jumps some control is strictly inside the bound (a singular or interior arc)
     or varies within its phase (a norm-bounded torque whose direction turns)."""
-    h, d, u = col["h"], col["d"], col["u"]
+    h, d, u = col.h, col.d, col.u
     _, t = _mesh_times(h, d)
     jump = np.max(np.abs(np.diff(u, axis=1)), axis=0) > opt.jump_tol
     # a switch between control points j and j + 1 at the zero crossing of the axis that flips
@@ -65,7 +66,7 @@ def _structure(col, opt):
         # differs from the phase's mean (a norm-bounded direction that turns)
         away = inside & (t - a > 2 * np.max(h)) & (b - t > 2 * np.max(h))
         if away.any():
-            level = (np.abs(u[:, away]) if col["sc"].kind == "box"
+            level = (np.abs(u[:, away]) if col.sc.kind == "box"
                      else np.linalg.norm(u[:, away], axis=0, keepdims=True))
             interior |= bool(np.any(level < 1.0 - 1e-3))
             steady = u[:, away]
@@ -126,11 +127,44 @@ def _simplify(D, u, kind, S):
     return np.asarray(outD), np.asarray(outu)
 
 
+@dataclasses.dataclass
+class SwitchTimes:
+    """The solution of the switch-time problem (:func:`_switch_time_stage`).
+
+    Attributes
+    ----------
+    D : ndarray, shape (n,)
+        Phase durations (scaled time, in units of ``t_c``).
+    u : ndarray, shape (n, 3)
+        Phase controls, normalised and on the bound (body axes).
+    S : float
+        Time-scale multiplier ``sum(D)``, ``T = S t_c``.
+    S_fine : float
+        The same with twice the Runge-Kutta steps (step doubling; nan if that solve failed).
+    lam : ndarray, shape (7,)
+        Multipliers of the terminal conditions and the sign row.
+    steps : int
+        Runge-Kutta steps per phase.
+    ipopt, ipopt_fine : str
+        The IPOPT exits of the solve and of the step-doubled solve.
+    """
+
+    D: np.ndarray
+    u: np.ndarray
+    S: float
+    S_fine: float
+    lam: np.ndarray
+    steps: int
+    ipopt: str
+    ipopt_fine: str
+
+
 def _switch_time_stage(col, opt):
-    """Solve the phase problem from a collocation's structure; dict of results or a message."""
-    sc, P, S = col["sc"], col["P"], col["S"]
+    """Solve the phase problem from a collocation's structure: :class:`SwitchTimes` (or None)
+    and a message."""
+    sc, P, S = col.sc, col.P, col.S
     bounds, controls, interior = _structure(col, opt)
-    col["interior"] = interior
+    col.interior = interior
     if interior:
         return None, ("the collocation torque is not piecewise constant on the bound (a singular "
                       "or interior arc, or a norm-bounded torque whose direction turns): the "
@@ -161,8 +195,7 @@ def _switch_time_stage(col, opt):
         if more is None:
             break
         (D, u), status, lam, steps = more, status_more, lam_more, 4 * steps
-    return {"D": D, "u": u, "S": float(np.sum(D)), "S_fine": S_fine, "lam": lam,
-            "steps": steps, "ipopt": status, "ipopt_fine": status_fine}, "ok"
+    return SwitchTimes(D, u, float(np.sum(D)), S_fine, lam, steps, status, status_fine), "ok"
 
 
 def _switching_function_violation(col, stage, opt):
@@ -174,9 +207,9 @@ def _switching_function_violation(col, stage, opt):
     per axis; norm, ``u`` anti-parallel to ``sigma``. Returns the largest relative violation
     (box: ``max(u_i sigma_i, 0) / max|sigma|``; norm: ``1 + u.sigma/|sigma|``) over the steps
     at least one step away from a switch, and the number of steps checked."""
-    P, sc = col["P"], col["sc"]
-    D, u, lam = stage["D"], stage["u"], stage["lam"]
-    n = stage["steps"]
+    P, sc = col.P, col.sc
+    D, u, lam = stage.D, stage.u, stage.lam
+    n = stage.steps
     n_total = n * len(D)
     chain = rk4_step().mapaccum("rk4_chain", n_total, [0], [0])
     Useq = ca.MX.sym("U", 3, n_total)
@@ -204,4 +237,4 @@ def _switching_function_violation(col, stage, opt):
 
 
 def _phase_segments(stage, sc):
-    return [(dj * sc.t_c, (lambda t, M=uj * sc.bound: M)) for dj, uj in zip(stage["D"], stage["u"])]
+    return [(dj * sc.t_c, (lambda t, M=uj * sc.bound: M)) for dj, uj in zip(stage.D, stage.u)]

@@ -124,20 +124,19 @@ def _bound(phys):
         return None
     m = phys["max_torque"]
     limit = ActuatorLimit.from_value(float(m[0]) if m.size == 1 else list(m))
-    return ControlBound.from_actuator(limit, Scale(float(np.trace(phys["inertia"]) / 3),
-                                                   phys["T"]))
+    return ControlBound.from_actuator(limit, Scale.of(phys["inertia"], phys["T"]))
 
 
 def _step(phys, name):
     base = name.partition("[")[0]
     if base == "inertia":
-        return 1e-6 * float(np.trace(phys["inertia"]) / 3)
+        return 1e-6 * Scale.of(phys["inertia"], phys["T"]).inertia
     if base == "duration":
         return 1e-6 * phys["T"]
     if base in ("w0", "wT"):
         return 1e-6 / phys["T"]
     if base == "bias":
-        return 1e-6 * float(np.trace(phys["inertia"]) / 3) / phys["T"]
+        return 1e-6 * Scale.of(phys["inertia"], phys["T"]).inertia / phys["T"]
     if base == "max_torque":
         return 1e-6 * float(np.max(phys["max_torque"]))
     return 1e-6

@@ -40,7 +40,7 @@ import numpy as np
 
 from .options import OptimumOptions
 from .problem import ControlBound, Scale, scaled_parameters
-from .transcriptions.base import ACCEPTED_EXITS, FEASIBILITY_TOL, constraint_violation
+from .transcriptions.base import FEASIBILITY_TOL, accepted, constraint_violation
 from .collocation_plan import CollocationPlan
 from .transcriptions.lgr import get_lgr
 
@@ -82,8 +82,8 @@ class RecedingSolution:
     constraint_violation : float
         Largest relative constraint violation (:func:`.optimum.constraint_violation`).
     accepted : bool
-        Exit in :data:`.optimum.ACCEPTED_EXITS`, finite point, violation below
-        :data:`FEASIBILITY_TOL`.
+        Exit in :data:`.transcriptions.base.ACCEPTED_EXITS`, finite point, violation below
+        :data:`FEASIBILITY_TOL` (:func:`.transcriptions.base.accepted`).
     """
 
     x: np.ndarray | None
@@ -389,6 +389,5 @@ class RecedingNLP:
             x = lam_g = None
             f, status, iterations, viol = float("nan"), f"exception: {exc}", -1, float("nan")
         seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
-        accepted = (status in ACCEPTED_EXITS and x is not None and bool(np.all(np.isfinite(x)))
-                    and np.isfinite(f) and viol < FEASIBILITY_TOL)
-        return RecedingSolution(x, lam_g, f, status, iterations, seconds, cpu, viol, accepted)
+        ok = accepted({"status": status, "x": x, "f": f, "g_viol": viol})
+        return RecedingSolution(x, lam_g, f, status, iterations, seconds, cpu, viol, ok)

@@ -131,11 +131,11 @@ class OptimumResult:
         layout), ``sign`` and the case's ``q0``; the warm start of a neighbour in
         :func:`~.family.solve_optimum_family`. None when ``"failed"``. Not in :meth:`to_dict`.
     final_solution : dict or None
-        The optimum on the final (finest accepted) mesh: ``N``, ``degree`` and ``x``, the LGR
-        decision vector (scaled variables) whose collocation polynomials ``trajectory``
-        samples; with ``scale`` (:class:`~.problem.Scale`, ``I_c`` and ``T``) it gives the
-        polynomials in physical units (:meth:`~.collocation_plan.CollocationPlan.from_solution`).
-        None when ``"failed"``. Not in :meth:`to_dict`.
+        The optimum on the final (finest accepted) mesh: ``N``, ``degree``, ``x`` (the LGR
+        decision vector, scaled variables, whose collocation polynomials ``trajectory``
+        samples; layout :func:`~.transcriptions.lgr.lgr_layout`) and ``scale``
+        (:class:`~.problem.Scale`: ``I_c`` and T, to physical units). None when ``"failed"``
+        and for a result read back from a cache. Not in :meth:`to_dict`.
     """
 
     status: str

@@ -28,8 +28,8 @@ from .transcriptions.base import accepted, rejection
 __all__ = ["search_and_certify", "SearchPlan", "distinct_local_optima", "failed_search",
            "SADDLE_STEP"]
 
-# Largest component (scaled variables) of a restart step from a saddle along a direction of
-# negative curvature: large enough to leave the saddle's basin, small against O(1) states.
+#: Largest component (scaled variables) of a restart step from a saddle along a direction of
+#: negative curvature: large enough to leave the saddle's basin, small against O(1) states.
 SADDLE_STEP = 0.05
 
 

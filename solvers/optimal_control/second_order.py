@@ -17,7 +17,7 @@ import numpy as np
 from ..core.attitude import (quat_conjugate, quat_from_rotvec, quat_multiply, rotation_matrix,
                              rotvec_from_quat)
 from .problem import STATE_SIZE
-from .transcriptions.lgr import LGRTranscription, get_lgr_derivatives, radau_data
+from .transcriptions.lgr import get_lgr_derivatives, lgr_layout
 
 __all__ = ["second_order_check", "symmetry_axes", "symmetry_generator", "active_bound_rows",
            "ACTIVE_RTOL"]
@@ -136,18 +136,13 @@ def second_order_check(N, degree, x, p, generators=(), bound=None):
 ACTIVE_RTOL = 1e-6
 
 
-def _layout(N, degree, tau):
-    """The decision-vector layout of the LGR NLP of a mesh (no solver: layout only)."""
-    return LGRTranscription(N, degree, None, tau, np.zeros(0), np.zeros(0), np.zeros(0), {})
-
-
 def active_bound_rows(N, degree, x, bound):
     """Indices (among the bound rows of the LGR NLP) of the active rows, and the side of
     each (+1 upper, -1 lower)."""
     from .transcriptions.lgr import bound_points, lagrange_basis_matrix, radau_data
 
     tau = radau_data(degree)[0]
-    _, U = _layout(N, degree, tau).unpack(x)
+    _, U = lgr_layout(N, degree).unpack(x)
     L = lagrange_basis_matrix(tau, bound_points(degree))  # (n_pts, d)
     rows, sides = [], []
     n_pts = L.shape[0]
@@ -207,7 +202,7 @@ def _second_order_check(N, degree, x, p, generators, bound=None):
     grad, A_all, _ = fun(x, p, np.zeros(m))
     grad = np.array(grad).ravel()
     A_all = csc_matrix(A_all.sparse())
-    layout = _layout(N, degree, radau_data(degree)[0])
+    layout = lgr_layout(N, degree)
     n_states = STATE_SIZE * layout.n_state_nodes
     n_base = layout.n_base_constraints
     A = A_all[:n_base - 1]  # drop the inactive sign-selecting inequality

@@ -199,8 +199,8 @@ class TVLQRLaw(SlewLaw):
 
     def __init__(self, cases, tolerance=0.01, riccati_rtol=1e-8):
         super().__init__(cases)
-        from ..optimal_control.optimum import solve_optimum
         from ..optimal_control.collocation_plan import CollocationPlan
+        from ..optimal_control.optimum import solve_optimum
 
         if not 0.0 < float(tolerance) < 1.0:
             raise ValueError(f"tolerance must be in (0, 1), got {tolerance}")

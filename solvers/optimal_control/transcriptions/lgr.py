@@ -44,7 +44,7 @@ from ..problem import (CONTROL_SIZE, N_PARAMETERS, STATE_SIZE, SlewParameters,
 from .base import Transcription, assemble_constraints, nlp_ipopt_options
 
 __all__ = ["LGRTranscription", "get_lgr", "get_lgr_derivatives", "lagrange_basis_matrix",
-           "radau_data", "DENSE_SAMPLES_PER_NODE", "bound_points"]
+           "radau_data", "DENSE_SAMPLES_PER_NODE", "bound_points", "lgr_layout"]
 
 #: Samples per collocation point of the dense trajectory of an optimum (``10 N d + 1`` uniform
 #: times on [0, 1]); a control bound is enforced at exactly these times (:func:`bound_points`).
@@ -361,6 +361,25 @@ def _build(N: int, degree: int, ipopt_options: dict, mapped: bool = False,
     name = f"lgr_N{N}_d{d}{'_mapped' if mapped else ''}{'_' + bound_kind if bound_kind else ''}"
     solver = ca.nlpsol(name, "ipopt", nlp, opts)
     return LGRTranscription(N, d, solver, tau, B, lbg, ubg, dict(ipopt_options), bound_kind)
+
+
+def lgr_layout(N: int, degree: int) -> LGRTranscription:
+    """The decision-vector layout of the LGR NLP of a mesh, without building the NLP.
+
+    Parameters
+    ----------
+    N, degree : int
+        Mesh intervals and Radau points per interval.
+
+    Returns
+    -------
+    LGRTranscription
+        With ``solver`` None and empty constraint bounds: for :meth:`~.base.Transcription.pack`,
+        :meth:`~.base.Transcription.unpack`, :meth:`LGRTranscription.evaluate` and the node
+        times of a decision vector (e.g. :attr:`~..result.OptimumResult.final_solution`).
+    """
+    tau, _, B = radau_data(int(degree))
+    return LGRTranscription(int(N), int(degree), None, tau, B, np.zeros(0), np.zeros(0), {})
 
 
 _DERIVATIVES: dict = {}
