@@ -11,18 +11,18 @@ product; body rate and torque in body axes.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import casadi as ca
 
-if TYPE_CHECKING:  # annotations only: the problem imports this module
-    from .problem import SlewParameters
 
-
-__all__ = ["quat_product", "kinematics", "euler_residual", "rate_derivative",
-           "state_derivative", "dynamics_residual", "dynamics_function", "initial_conditions",
+__all__ = ["STATE_SIZE", "CONTROL_SIZE", "quat_product", "kinematics", "euler_residual",
+           "rate_derivative", "state_derivative", "dynamics_residual", "initial_conditions",
            "terminal_conditions", "running_cost", "norm_bound_constraint",
            "control_bound_rows"]
+
+#: Rows of the scaled state ``S``: quaternion ``[x, y, z, w]`` (4), then ``W = T_ref omega`` (3).
+STATE_SIZE = 7
+#: Rows of the scaled control ``U = M T_ref^2 / I_c`` (body axes).
+CONTROL_SIZE = 3
 
 
 def quat_product(p, q):
@@ -63,12 +63,12 @@ def kinematics(q, W):
     return 0.5 * quat_product(q, ca.vertcat(W, 0))
 
 
-def _gyroscopic(W, params: SlewParameters):
+def _gyroscopic(W, params):
     # W x (In W + Hn): the gyroscopic torque of the body and the bias (scaled)
     return ca.cross(W, ca.mtimes(params.inertia, W) + params.bias)
 
 
-def euler_residual(W, dW, U, params: SlewParameters):
+def euler_residual(W, dW, U, params):
     """Euler's equation with momentum bias, implicit (paper Eq 53, scaled):
     ``In dW + W x (In W + Hn) - U`` (zero on a solution, ``s = 1``).
 
@@ -85,7 +85,7 @@ def euler_residual(W, dW, U, params: SlewParameters):
     return ca.mtimes(params.inertia, dW) + _gyroscopic(W, params) - U  # Eq 53
 
 
-def rate_derivative(W, U, params: SlewParameters):
+def rate_derivative(W, U, params):
     """Euler's equation with momentum bias, explicit (paper Eq 53, scaled, ``s = 1``):
     ``dW/dtau = In^-1 (U - W x (In W + Hn))``.
 
@@ -102,7 +102,7 @@ def rate_derivative(W, U, params: SlewParameters):
     return ca.mtimes(params.inertia_inv, U - _gyroscopic(W, params))  # Eq 53
 
 
-def state_derivative(S, U, params: SlewParameters, time_scale=None):
+def state_derivative(S, U, params, time_scale=None):
     """``dS/dtau`` of the scaled state (explicit form).
 
     Parameters
@@ -125,7 +125,7 @@ def state_derivative(S, U, params: SlewParameters, time_scale=None):
     return f if time_scale is None else time_scale * f
 
 
-def dynamics_residual(S, dS, U, params: SlewParameters, time_scale=None):
+def dynamics_residual(S, dS, U, params, time_scale=None):
     """Collocation residual of the scaled dynamics (implicit form, no inverse inertia).
 
     ``[dq - s 1/2 q (x) [W, 0];  In dW + s (W x (In W + Hn) - U)]``, zero on a solution.
@@ -152,50 +152,7 @@ def dynamics_residual(S, dS, U, params: SlewParameters, time_scale=None):
                       ca.mtimes(params.inertia, dW) + time_scale * (_gyroscopic(W, params) - U))
 
 
-_FUNCTIONS: dict = {}
-
-
-def dynamics_function(form: str = "explicit", free_time: bool = False) -> ca.Function:
-    """The scaled dynamics as one CasADi function (SX, built once per process).
-
-    Parameters
-    ----------
-    form : {"explicit", "implicit"}, optional
-        ``"explicit"``: ``(S, U, p[, s]) -> dS/dtau`` (:func:`state_derivative`);
-        ``"implicit"``: ``(S, dS, U, p[, s]) -> residual`` (:func:`dynamics_residual`).
-    free_time : bool, optional
-        Add the time-scale multiplier ``s = T / T_ref`` as the last input (for a free final
-        time: ``T = s T_ref`` a decision variable, the state and control scaled by ``T_ref``).
-
-    Returns
-    -------
-    casadi.Function
-        Inputs ``S`` (7), [``dS`` (7),] ``U`` (3), ``p`` (:data:`N_PARAMETERS`)[, ``s``
-        (1)]; output (7).
-    """
-    key = (form, bool(free_time))
-    if key not in _FUNCTIONS:
-        from .problem import STATE_SIZE, SlewParameters  # noqa: F811 - at run time
-
-        S, dS, U = ca.SX.sym("S", STATE_SIZE), ca.SX.sym("dS", STATE_SIZE), ca.SX.sym("U", 3)
-        params, p = SlewParameters.symbolic()
-        s = ca.SX.sym("s") if free_time else None
-        extra = [s] if free_time else []
-        if form == "explicit":
-            out = state_derivative(S, U, params, s)
-            inputs, names = [S, U, p] + extra, ["S", "U", "p"]
-        elif form == "implicit":
-            out = dynamics_residual(S, dS, U, params, s)
-            inputs, names = [S, dS, U, p] + extra, ["S", "dS", "U", "p"]
-        else:
-            raise ValueError(f"form must be 'explicit' or 'implicit', got {form!r}")
-        _FUNCTIONS[key] = ca.Function(f"slew_dynamics_{form}{'_free_time' if free_time else ''}",
-                                      inputs, [out], names + (["s"] if free_time else []),
-                                      ["dS" if form == "explicit" else "residual"])
-    return _FUNCTIONS[key]
-
-
-def initial_conditions(S0, params: SlewParameters):
+def initial_conditions(S0, params):
     """``S(0) - [q0; W0]`` (7 equalities).
 
     Parameters
@@ -211,7 +168,7 @@ def initial_conditions(S0, params: SlewParameters):
     return ca.vertcat(S0[0:4] - params.q0, S0[4:7] - params.w0)
 
 
-def terminal_conditions(Sf, params: SlewParameters):
+def terminal_conditions(Sf, params):
     """Terminal attitude and rate (see "Boundary conditions" in the module docstring).
 
     Parameters
@@ -293,8 +250,6 @@ def control_bound_rows(U, bound_kind):
     if bound_kind == "box":
         return ca.vec(U)
     if bound_kind == "norm":
-        from .problem import CONTROL_SIZE  # the problem imports this module
-
         u = ca.SX.sym("u", CONTROL_SIZE)
         column = ca.Function("norm_bound", [u], [norm_bound_constraint(u)])
         return ca.vec(column.map(U.shape[1], "serial")(U))

@@ -73,9 +73,10 @@ import numpy as np
 
 # the model's expressions (CasADi) are defined in .model and named here too: the problem's one
 # place for transcriptions to import from
-from .model import (control_bound_rows, dynamics_function, dynamics_residual, euler_residual,
-                    initial_conditions, kinematics, norm_bound_constraint, quat_product,
-                    rate_derivative, running_cost, state_derivative, terminal_conditions)
+from .model import (CONTROL_SIZE, STATE_SIZE, control_bound_rows, dynamics_residual,
+                    euler_residual, initial_conditions, kinematics, norm_bound_constraint,
+                    quat_product, rate_derivative, running_cost, state_derivative,
+                    terminal_conditions)
 
 __all__ = ["STATE_SIZE", "CONTROL_SIZE", "PARAMETER_LAYOUT", "N_PARAMETERS", "SlewParameters",
            "Scale", "ControlBound", "quat_product", "kinematics", "euler_residual",
@@ -84,10 +85,6 @@ __all__ = ["STATE_SIZE", "CONTROL_SIZE", "PARAMETER_LAYOUT", "N_PARAMETERS", "Sl
            "norm_bound_constraint", "control_bound_rows", "scaled_parameters",
            "with_bound_rows", "SlewProblem"]
 
-#: Rows of the scaled state ``S``: quaternion ``[x, y, z, w]`` (4), then ``W = T_ref omega`` (3).
-STATE_SIZE = 7
-#: Rows of the scaled control ``U = M T_ref^2 / I_c`` (body axes).
-CONTROL_SIZE = 3
 
 #: ``(name, shape)`` of each field of the parameter vector, in order. Matrices are stored
 #: column-major (they are symmetric, so either order reads the same). ``inertia_inv`` is derived
@@ -510,6 +507,47 @@ def with_bound_rows(lbg, ubg, n_base: int, nlp_bound_kind, bound: "ControlBound 
     if bound is not None and n_rows:
         lbg[-n_rows:], ubg[-n_rows:] = bound.row_limits(n_rows)
     return lbg, ubg
+
+
+_FUNCTIONS: dict = {}
+
+
+def dynamics_function(form: str = "explicit", free_time: bool = False) -> ca.Function:
+    """The scaled dynamics as one CasADi function (SX, built once per process).
+
+    Parameters
+    ----------
+    form : {"explicit", "implicit"}, optional
+        ``"explicit"``: ``(S, U, p[, s]) -> dS/dtau`` (:func:`state_derivative`);
+        ``"implicit"``: ``(S, dS, U, p[, s]) -> residual`` (:func:`dynamics_residual`).
+    free_time : bool, optional
+        Add the time-scale multiplier ``s = T / T_ref`` as the last input (for a free final
+        time: ``T = s T_ref`` a decision variable, the state and control scaled by ``T_ref``).
+
+    Returns
+    -------
+    casadi.Function
+        Inputs ``S`` (7), [``dS`` (7),] ``U`` (3), ``p`` (:data:`N_PARAMETERS`)[, ``s``
+        (1)]; output (7).
+    """
+    key = (form, bool(free_time))
+    if key not in _FUNCTIONS:
+        S, dS, U = ca.SX.sym("S", STATE_SIZE), ca.SX.sym("dS", STATE_SIZE), ca.SX.sym("U", 3)
+        params, p = SlewParameters.symbolic()
+        s = ca.SX.sym("s") if free_time else None
+        extra = [s] if free_time else []
+        if form == "explicit":
+            out = state_derivative(S, U, params, s)
+            inputs, names = [S, U, p] + extra, ["S", "U", "p"]
+        elif form == "implicit":
+            out = dynamics_residual(S, dS, U, params, s)
+            inputs, names = [S, dS, U, p] + extra, ["S", "dS", "U", "p"]
+        else:
+            raise ValueError(f"form must be 'explicit' or 'implicit', got {form!r}")
+        _FUNCTIONS[key] = ca.Function(f"slew_dynamics_{form}{'_free_time' if free_time else ''}",
+                                      inputs, [out], names + (["s"] if free_time else []),
+                                      ["dS" if form == "explicit" else "residual"])
+    return _FUNCTIONS[key]
 
 
 def scaled_parameters(inertia, bias, duration, q0, w0, qT_signed, wT):
