@@ -109,20 +109,63 @@ def observed_order_error(costs, floor=0.0):
 
 
 def fine_utilisation(tr, x, limit, ic, T) -> float:
-    """Bound utilisation (share of the actuator ``limit``) of the torque polynomials of ``x`` between the samples of the dense
-    trajectory: on a grid 4 times finer (``40 d`` points per interval)."""
+    """Bound utilisation (share of the actuator ``limit``) of the torque polynomials of ``x``
+    between the samples of the dense trajectory: on a grid 4 times finer (``40 d`` points per
+    interval).
+
+    Parameters
+    ----------
+    tr : LGRTranscription
+        The mesh of ``x``.
+    x : ndarray
+        Decision vector (scaled variables).
+    limit : solvers.core.actuator.ActuatorLimit
+        The bound.
+    ic : float
+        ``I_c = trace(I) / 3`` (kg m^2).
+    T : float
+        Duration (s).
+
+    Returns
+    -------
+    float
+        As ``bound_utilisation`` of :func:`~.result.peak_torque_figures`.
+    """
     n = 4 * DENSE_SAMPLES_PER_NODE * tr.N * tr.degree
     _, U = tr.evaluate(x, np.linspace(0.0, 1.0, n + 1))
     return peak_torque_figures(U.T * ic / T**2, limit)["bound_utilisation"]
 
 
 def resimulate(case, tr, x, qT_target, wT_target):
-    """Integrate the optimal torque polynomial with scipy (solvers.core.dynamics), interval by
-    interval (the torque is discontinuous at mesh points). Returns dict of errors and J.
+    """Integrate the optimal torque polynomial with scipy (:mod:`solvers.core.dynamics`),
+    interval by interval (the torque is discontinuous at mesh points).
 
     The right-hand side is the single-state fast path of the dynamics
     (:func:`solvers.core.dynamics.rigid_body_rhs_1d`, the same numbers as the array functions)
-    with the torque polynomial evaluated by Horner's rule in Python floats."""
+    with the torque polynomial evaluated by Horner's rule in Python floats.
+
+    Parameters
+    ----------
+    case : Case
+        The slew (inertia, bias, q0, w0, T).
+    tr : LGRTranscription
+        The mesh of ``x``.
+    x : ndarray
+        Decision vector (scaled variables).
+    qT_target, wT_target : ndarray
+        The target: quaternion ``[x, y, z, w]`` inertial to body, body rate (rad/s).
+
+    Returns
+    -------
+    dict
+        ``J`` (re-integrated, N^2 m^2 s), ``err_T_deg`` (eigen-angle to the target),
+        ``rate_err_T_deg_s`` and ``quat_norm_T``.
+
+    Raises
+    ------
+    RuntimeError
+        If the integration fails.
+    """
     T = case.duration
     ic = Scale.of(case.inertia, T).inertia
     inertia, inertia_inv, bias = (np.asarray(a, dtype=float).tolist() for a in
@@ -209,7 +252,34 @@ def certify_resimulation(case, tr, x, qT, wT, J, options, problems):
 
 def hermite_simpson_check(case, tr, x, p, options, backend, bound=None, extrapolate=True):
     """Hermite-Simpson J on two meshes (N/2, N) warm-started from the LGR solution, and the
-    Richardson extrapolation (16 J_N - J_{N/2}) / 15 (HS cost error ~ h^4)."""
+    Richardson extrapolation ``(16 J_N - J_{N/2}) / 15`` (the HS cost error is ``O(h^4)``).
+
+    Parameters
+    ----------
+    case : Case
+        The slew.
+    tr : LGRTranscription
+        The mesh of ``x``.
+    x : ndarray
+        The LGR optimum (scaled variables).
+    p : ndarray
+        The scaled parameters towards its target sign.
+    options : OptimumOptions
+        ``hs_intervals`` is the finer mesh.
+    backend : BuiltOnce
+        Solves the Hermite-Simpson NLPs.
+    bound : ControlBound or None, optional
+        The scaled control bound.
+    extrapolate : bool, optional
+        Extrapolate (a smooth optimum); else the finer J (an active bound).
+
+    Returns
+    -------
+    J : float or None
+        The Hermite-Simpson J (N^2 m^2 s); None when a solve was rejected.
+    info : list of dict
+        Per mesh: ``N``, ``status``, ``iterations``, ``seconds``, ``J`` or ``rejected``.
+    """
     T = case.duration
     ic = Scale.of(case.inertia, T).inertia
     Js, info = [], []

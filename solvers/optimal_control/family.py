@@ -67,7 +67,14 @@ class NeighbourStore:
         del self.entries[:]
 
     def add(self, case, solution: dict) -> None:
-        """Add a case's certified search solution (the oldest entry leaves when full)."""
+        """Add a case's certified search solution (the oldest entry leaves when full).
+
+        Parameters
+        ----------
+        case : Case
+        solution : dict
+            Its :attr:`~.result.OptimumResult.search_solution`.
+        """
         self.entries.append((_family_features(case), solution))
         if self.capacity is not None and len(self.entries) > self.capacity:
             del self.entries[0]

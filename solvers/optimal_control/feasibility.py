@@ -81,6 +81,21 @@ def infeasible_or_failed(case, qT, wT, failed: OptimumResult) -> OptimumResult:
     The minimum time comes from :func:`solvers.optimal_control.min_time.solve_min_time` (for
     the target the search was given); when it cannot be computed, the transcription-free lower
     bound :func:`minimum_time_lower_bound` decides when it proves infeasibility.
+
+    Parameters
+    ----------
+    case : Case
+        The slew and its actuator limit.
+    qT, wT : ndarray
+        The target of the search: quaternion ``[x, y, z, w]`` (inertial to body), rate (rad/s).
+    failed : OptimumResult
+        The failed result (changed in place).
+
+    Returns
+    -------
+    OptimumResult
+        ``failed`` with ``status``, ``message`` and ``certification`` (``lower_bound_T``,
+        ``min_time``) set.
     """
     T = case.duration
     limit = str(case.actuator)

@@ -109,8 +109,19 @@ def initial_guesses(case: Case, qT, wT, windings=(-2, -1, 0, 1, 2), n=1001):
 
 
 def continuous_sign(q):
-    """The quaternions ``q`` (n, 4) with signs flipped so that neighbours have a
-    non-negative dot product (the same attitudes, a continuous path in quaternion space)."""
+    """The quaternions with signs flipped so that neighbours have a non-negative dot product:
+    the same attitudes, a continuous path in quaternion space.
+
+    Parameters
+    ----------
+    q : array_like, shape (n, 4)
+        Quaternions ``[x, y, z, w]``.
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+        A copy; the first is unchanged.
+    """
     q = np.array(q, dtype=float)
     for i in range(1, len(q)):
         if np.dot(q[i], q[i - 1]) < 0:

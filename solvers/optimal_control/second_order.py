@@ -66,7 +66,24 @@ def symmetry_generator(tr, x, axis, q0):
     """Tangent (scaled decision vector) of the family ``q -> L q r``, ``W -> R(r)^T W``,
     ``U -> R(r)^T U`` with ``r`` a rotation about the body axis ``axis`` and
     ``L = q0 r^-1 q0^-1`` (which keeps ``q(0) = q0``), by a central difference in the rotation
-    angle."""
+    angle.
+
+    Parameters
+    ----------
+    tr : LGRTranscription
+        The mesh of ``x``.
+    x : ndarray
+        Decision vector (scaled variables).
+    axis : array_like, shape (3,)
+        Unit symmetry axis (body frame, :func:`symmetry_axes`).
+    q0 : array_like, shape (4,)
+        Initial attitude ``[x, y, z, w]`` (inertial to body).
+
+    Returns
+    -------
+    ndarray
+        The tangent, the size of ``x``.
+    """
     S, U = tr.unpack(x)
 
     def moved(eps):
@@ -137,8 +154,24 @@ ACTIVE_RTOL = 1e-6
 
 
 def active_bound_rows(N, degree, x, bound):
-    """Indices (among the bound rows of the LGR NLP) of the active rows, and the side of
-    each (+1 upper, -1 lower)."""
+    """Indices (among the bound rows of the LGR NLP) of the active rows, and the side of each.
+
+    Parameters
+    ----------
+    N, degree : int
+        The mesh.
+    x : ndarray
+        Decision vector (scaled variables).
+    bound : ControlBound
+        The scaled control bound.
+
+    Returns
+    -------
+    rows : ndarray of int
+        Active rows (slack below :data:`ACTIVE_RTOL` of the bound), in the NLP's row order.
+    sides : ndarray of float
+        +1 at an upper bound, -1 at a lower one.
+    """
     from .transcriptions.lgr import bound_points, lagrange_basis_matrix, radau_data
 
     tau = radau_data(degree)[0]

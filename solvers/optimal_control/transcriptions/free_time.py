@@ -68,8 +68,24 @@ def free_time_lgr_nlp(N, d, kind, tol, max_iter):
 
 
 def unpack_free_time(z, N, d):
-    """``(s, X, u)`` of a decision vector of :func:`free_time_lgr_nlp`: the time-scale
-    multiplier, the scaled states (7, N d + 1) and the normalised controls (3, N d)."""
+    """The parts of a decision vector of :func:`free_time_lgr_nlp`.
+
+    Parameters
+    ----------
+    z : array_like
+        Decision vector ``[s, vec(X), vec(u)]``.
+    N, d : int
+        Mesh intervals and Radau points per interval.
+
+    Returns
+    -------
+    s : float
+        Time-scale multiplier, ``T = s t_c``.
+    X : ndarray, shape (7, N d + 1)
+        Scaled states (quaternion ``[x, y, z, w]`` inertial to body, ``W = t_c omega``).
+    u : ndarray, shape (3, N d)
+        Normalised controls (body axes).
+    """
     n_nodes, n_ctrl = N * d + 1, N * d
     S = float(z[0])
     X = np.reshape(z[1: 1 + 7 * n_nodes], (7, n_nodes), order="F")
