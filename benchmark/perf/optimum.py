@@ -51,21 +51,19 @@ def time_split(solves, build_seconds, wall, builds=None):
 def clear_nlp_caches():
     """Forget every built NLP (and the second-order check's derivatives), so that the next
     timed run pays its builds."""
-    from solvers.optimal_control import transcription_hs, transcription_lgr
+    from solvers.optimal_control.transcriptions import clear_built_nlps
 
-    transcription_lgr._CACHE.clear()
-    transcription_lgr._DERIVATIVES.clear()
-    transcription_hs._CACHE.clear()
+    clear_built_nlps()
 
 
 def _run_candidate(case, options, cold=True):
     """solve_optimum (from cold NLP caches if ``cold``), every build and IPOPT solve recorded."""
-    from solvers.optimal_control import optimum, transcription_hs, transcription_lgr
+    from solvers.optimal_control import backend, optimum
 
     if cold:
         clear_nlp_caches()
     solves, builds = [], []
-    orig_solve, orig_lgr, orig_hs = optimum._solve_nlp, optimum.get_lgr, optimum.get_hs
+    orig_solve, orig_lgr, orig_hs = backend.solve_nlp, backend.get_lgr, backend.get_hs
 
     def solve_nlp(solver, x0, p, lbg, ubg):
         r = orig_solve(solver, x0, p, lbg, ubg)
@@ -81,14 +79,14 @@ def _run_candidate(case, options, cold=True):
             return out
         return inner
 
-    optimum._solve_nlp = solve_nlp
-    optimum.get_lgr, optimum.get_hs = timed(orig_lgr, "lgr"), timed(orig_hs, "hermite_simpson")
+    backend.solve_nlp = solve_nlp
+    backend.get_lgr, backend.get_hs = timed(orig_lgr, "lgr"), timed(orig_hs, "hermite_simpson")
     try:
         t0 = time.perf_counter()
         result = optimum.solve_optimum(case, options)
         wall = time.perf_counter() - t0
     finally:
-        optimum._solve_nlp, optimum.get_lgr, optimum.get_hs = orig_solve, orig_lgr, orig_hs
+        backend.solve_nlp, backend.get_lgr, backend.get_hs = orig_solve, orig_lgr, orig_hs
     return result, time_split(solves, sum(b["seconds"] for b in builds), wall, builds)
 
 
@@ -271,9 +269,10 @@ def bench_sweep_optimum(cfg, emit):
 
 
 def bench_mesh_scaling(cfg, emit, case, options):
-    from solvers.optimal_control.optimum import (_solve_nlp, _trajectory_to_lgr, initial_guesses)
+    from solvers.optimal_control.guesses import initial_guesses, trajectory_to_lgr
     from solvers.optimal_control.problem import scaled_parameters
-    from solvers.optimal_control.transcription_lgr import get_lgr
+    from solvers.optimal_control.transcriptions.base import solve_nlp
+    from solvers.optimal_control.transcriptions.lgr import get_lgr
 
     ipopt = options.ipopt_options()
     guesses = initial_guesses(case, case.qT, case.wT, (0, -1))
@@ -286,8 +285,8 @@ def bench_mesh_scaling(cfg, emit, case, options):
         t0 = time.perf_counter()
         tr = get_lgr(N, options.degree, ipopt)
         build = time.perf_counter() - t0
-        x0, _ = _trajectory_to_lgr(tr, traj, case)
-        r = _solve_nlp(tr.solver, x0, p, tr.lbg, tr.ubg)
+        x0, _ = trajectory_to_lgr(tr, traj, case)
+        r = solve_nlp(tr.solver, x0, p, tr.lbg, tr.ubg)
         st = tr.solver.stats()
         rows.append(dict(N=N, build_seconds=build, solve_seconds=r["seconds"],
                          iterations=r["iterations"], status=r["status"],
@@ -308,7 +307,7 @@ def bench_mesh_scaling(cfg, emit, case, options):
 def bench_nmpc_update(cfg, emit):
     """``nmpc_update``: the warm re-solve of one NMPC update against a cold solve of the same NLP.
 
-    The ``nmpc`` law (:class:`solvers.laws.nmpc.NMPCLaw`, ``nmpc_intervals`` intervals) runs
+    The ``nmpc`` law (:class:`solvers.planners.nmpc.NMPCLaw`, ``nmpc_intervals`` intervals) runs
     its closed loop on ``nmpc_case`` (paper case 3, noise-free, the reference simulator); each
     update's warm re-solve (the shifted primal-dual start, IPOPT ``warm_start_init_point``) is
     the candidate. At ``nmpc_cold_updates`` evenly spaced updates the same NLP (the same
@@ -320,7 +319,7 @@ def bench_nmpc_update(cfg, emit):
     where the cold solve reached the warm plan's local optimum (the note counts the updates
     where it converged to another one: a cold start does not know which winding the loop is
     following). Target: median warm re-solve <= 20 ms and ratio >= 5."""
-    from solvers.laws.nmpc import NMPCLaw
+    from solvers.planners.nmpc import NMPCLaw
     from solvers.optimal_control.receding import RecedingNLP
     from solvers.simulators.simulate import simulate
 

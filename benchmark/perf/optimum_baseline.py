@@ -1,9 +1,10 @@
 """The straightforward way to the certified optimum: ``casadi.Opti``, rebuilt for every solve.
 
-This is the *performance baseline* of :mod:`solvers.optimal_control.optimum` (``slewbench bench``, which is
-why it lives with the benchmark and not among the solvers): the same
-problem, the same transcriptions (LGR collocation of :mod:`solvers.optimal_control.transcription_lgr`, the
-Hermite-Simpson cross-check of :mod:`solvers.optimal_control.transcription_hs`), the same starts, global search
+This is the *performance baseline* of :mod:`solvers.optimal_control.optimum` (``slewbench
+bench``, which is why it lives with the benchmark and not among the solvers): the same problem,
+the same transcriptions (LGR collocation of :mod:`solvers.optimal_control.transcriptions.lgr`,
+the Hermite-Simpson cross-check of
+:mod:`solvers.optimal_control.transcriptions.hermite_simpson`), the same starts, global search
 and certification, but written the way a first implementation usually is:
 
 * a new ``casadi.Opti`` problem for every start, every refinement mesh and every
@@ -36,9 +37,9 @@ from solvers.optimal_control.optimum import (OptimumOptions, OptimumResult, cons
 from solvers.optimal_control.problem import (SlewParameters, dynamics_residual,
                                              initial_conditions, norm_bound_constraint,
                                              running_cost, state_derivative, terminal_conditions)
-from solvers.optimal_control.transcription_lgr import (LGRTranscription, bound_points,
-                                                       lagrange_basis_matrix, nlp_ipopt_options,
-                                                       radau_data)
+from solvers.optimal_control.transcriptions.base import nlp_ipopt_options
+from solvers.optimal_control.transcriptions.lgr import (LGRTranscription, bound_points,
+                                                        lagrange_basis_matrix, radau_data)
 
 __all__ = ["solve_optimum_baseline"]
 
@@ -64,7 +65,7 @@ def _constants(p):
 
 
 def _run_opti(opti, x, J, x0, ipopt):
-    """Solve a built Opti problem; returns the same dict as ``optimum._solve_nlp`` plus the
+    """Solve a built Opti problem; returns the same dict as ``solvers.optimal_control.transcriptions.base.solve_nlp`` plus the
     CasADi/IPOPT timing statistics."""
     t0 = time.perf_counter()
     opti.set_initial(x, x0)
@@ -116,7 +117,7 @@ def _close_and_solve(opti, S, prm, J, x, x0, ipopt, t_build):
 
 
 def _solve_lgr(N, d, p, x0, ipopt, bound=None):
-    """Build (Opti, MX, constants) and solve the LGR NLP of ``solvers.optimal_control.transcription_lgr``."""
+    """Build (Opti, MX, constants) and solve the LGR NLP of ``solvers.optimal_control.transcriptions.lgr``."""
     t_build = time.perf_counter()
     lay, C = _layout(N, d)
     prm = _constants(p)
@@ -135,7 +136,7 @@ def _solve_lgr(N, d, p, x0, ipopt, bound=None):
             u = U[:, k * d + r]
             opti.subject_to(dynamics_residual(S[:, col], deriv, u, prm) == 0)
             J = J + h * lay.quad_weights[r] * running_cost(u)
-        if bound is not None:  # at the points of transcription_lgr.bound_points
+        if bound is not None:  # at the points of transcriptions.lgr.bound_points
             L = lagrange_basis_matrix(lay.tau_colloc, bound_points(d))
             U_at = ca.mtimes(U[:, k * d: k * d + d], ca.DM(L.T))
             for j in range(L.shape[0]):

@@ -6,8 +6,8 @@ certification of the optimum (mesh refinement, re-integration, second transcript
 
 Costs are J = integral M.M dt in N^2 m^2 s. Their natural unit for a case is the cost scale
 ``I_c^2 / T^3`` with ``I_c = trace(I) / 3`` (the unit of the scaled NLP of
-:mod:`solvers.optimal_control.transcription_lgr`; a rest-to-rest slew of one radian about a principal axis of a
-spherical body of inertia ``I_c`` costs 12 of it). The *floor* is ``COST_FLOOR_REL`` times that
+:mod:`solvers.optimal_control.transcriptions.lgr`; a rest-to-rest slew of one radian about a
+principal axis of a spherical body of inertia ``I_c`` costs 12 of it). The *floor* is ``COST_FLOOR_REL`` times that
 scale: an optimum below it (a zero-angle slew, J* = 0) has no meaningful relative gap, so the gap
 is ``None`` and the absolute excess ``J - J*`` is what is reported.
 """

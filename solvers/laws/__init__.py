@@ -10,7 +10,8 @@ The built-in laws (:data:`BUILTIN_LAWS`): the paper's :mod:`solvers.laws.lagrang
 osculating law :mod:`solvers.laws.osculating` and its attitude-only peer
 :mod:`solvers.laws.osculating_fd`; the field's standard contenders
 :mod:`solvers.laws.quaternion_feedback` and :mod:`solvers.laws.eigen_axis_ramp`; and the
-planning contenders :mod:`solvers.laws.tvlqr` and :mod:`solvers.laws.nmpc`.
+planning contenders :mod:`solvers.planners.tvlqr` and :mod:`solvers.planners.nmpc` (they live in
+the planners layer because they use the optimal-control layer).
 """
 
 from .base import CaseBatch, LawContractError, LawDiverged, SlewLaw, divergence_reasons

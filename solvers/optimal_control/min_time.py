@@ -57,25 +57,28 @@ converged to.
 
 A case without a limit has no minimum time (any time can be bought with torque): its status is
 ``"no_limit"``.
+
+The work is split by stage: :mod:`.min_time_collocation` (the scaled free-time problem,
+:meth:`~.problem.SlewProblem.minimum_time`, and the refined collocation),
+:mod:`.min_time_switching` (the switching structure, the switch-time problem and the minimum
+principle); the NLPs are :mod:`.transcriptions.free_time` and the re-integration check is that
+of :mod:`.certify` (:func:`~.certify.reintegrate_segments`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import time
 
-import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from ..core.attitude import eigen_angle, quat_conjugate, quat_multiply
-from ..core.dynamics import angular_acceleration, quat_derivative
+from ..core.attitude import eigen_angle
 from ..core.jsonsafe import json_safe
-from .problem import (N_PARAMETERS, ControlBound, SlewParameters, Scale, dynamics_function,
-                      control_bound_rows, initial_conditions, terminal_conditions)
-from .transcription_lgr import radau_data
+from .certify import reintegrate_segments
+from .min_time_collocation import _collocate, _collocation_segments, eigen_axis_time
+from .min_time_switching import (_phase_segments, _structure, _switch_time_stage,
+                                 _switching_function_violation)
 
 __all__ = ["MinTimeOptions", "MinTimeResult", "solve_min_time", "MIN_TIME_STATUSES",
            "eigen_axis_time"]
@@ -241,554 +244,6 @@ class MinTimeResult:
         return json_safe(dataclasses.asdict(self))
 
 
-# ---------------------------------------------------------------------------------------------
-# The scaled problem (solvers.optimal_control.problem): the reference time T_ref of the scaled
-# variables is a guess t_c of the minimum time, T = s t_c with s the time-scale multiplier. The
-# control is normalised by the bound, u = M / b (box, per axis) or u = M / m (norm), so that
-# the scaled torque of the problem is U = u_scale * u.
-# ---------------------------------------------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
-class _Scaling:
-    scale: Scale
-    kind: str
-    bound: np.ndarray    # (3,) N m: the box bounds, or the norm bound three times
-    u_scale: np.ndarray  # (3,) scaled torque U per unit of normalised control u
-
-    @property
-    def t_c(self) -> float:
-        return self.scale.time
-
-
-def _setup(case, t_c, q_target):
-    """Scaling and the problem's parameter vector (:class:`problem.SlewParameters`)."""
-    params, scale = SlewParameters.scaled(case.inertia, case.momentum_bias, t_c, case.q0,
-                                          case.w0, q_target, case.wT)
-    limit = case.actuator
-    scaled = ControlBound.from_actuator(limit, scale)
-    if limit.kind == "box":
-        bound, u_scale = np.asarray(limit.box_bound, float), np.asarray(scaled.box, float)
-    else:
-        bound, u_scale = np.full(3, limit.norm_bound), np.full(3, scaled.norm)
-    return _Scaling(scale, limit.kind, bound, u_scale), params.vector()
-
-
-# ---------------------------------------------------------------------------------------------
-# Reference time and initial guess
-# ---------------------------------------------------------------------------------------------
-def _signed_axis_angle(q0, q_target):
-    """Body-frame axis and angle in [0, 2 pi] of q0^-1 (x) q_target, keeping the sign."""
-    rel = quat_multiply(quat_conjugate(q0), q_target)
-    s = float(np.linalg.norm(rel[:3]))
-    angle = 2.0 * math.atan2(s, rel[3])
-    axis = rel[:3] / s if s > 1e-15 else np.array([1.0, 0.0, 0.0])
-    return axis, angle
-
-
-def _torque_along(limit, axis):
-    """Largest torque (N m) the bound allows along a unit body axis."""
-    if limit.kind == "norm":
-        return limit.norm_bound
-    return 1.0 / float(np.max(np.abs(axis) / np.asarray(limit.box_bound)))
-
-
-def eigen_axis_time(case, sign=1):
-    """Rest-to-rest eigen-axis bang-bang time ``2 sqrt(Phi I_e / M_e)`` (s).
-
-    ``Phi`` is the eigen-angle to ``sign * qT`` (``2 pi - Phi`` for the other sign),
-    ``I_e = e^T I e`` the moment about the eigen-axis ``e`` and ``M_e`` the largest torque the
-    bound allows along ``e``: accelerate for half the time, decelerate for the other half, rest
-    to rest. For a spherical body without momentum bias (no gyroscopic torque) this slew is
-    feasible, so it bounds the minimum time from above; under a norm bound it is the minimum
-    time, under a box bound it is not (torquing about the other axes too is faster).
-
-    Parameters
-    ----------
-    case : Case
-        With an actuator limit.
-    sign : int, optional
-        Target sign.
-
-    Returns
-    -------
-    float
-        The time (s).
-    """
-    axis, angle = _signed_axis_angle(case.q0, sign * np.asarray(case.qT))
-    return 2.0 * math.sqrt(angle * float(axis @ case.inertia @ axis)
-                           / _torque_along(case.actuator, axis))
-
-
-def _time_scale(case, sign):
-    axis, angle = _signed_axis_angle(case.q0, sign * np.asarray(case.qT))
-    m_e = _torque_along(case.actuator, axis)
-    t_angle = 2.0 * math.sqrt(max(angle, 1e-6) * float(axis @ case.inertia @ axis) / m_e)
-    t_rate = float(np.linalg.norm(case.inertia @ (case.wT - case.w0))) / case.actuator.largest_torque
-    return max(t_angle, t_rate, 1e-6)
-
-
-# ---------------------------------------------------------------------------------------------
-# Stage 1: free-final-time LGR collocation on a non-uniform mesh
-# ---------------------------------------------------------------------------------------------
-@functools.lru_cache(maxsize=16)
-def _collocation_solver(N, d, kind, tol, max_iter):
-    """The free-final-time LGR NLP of ``N`` intervals (built once per mesh size).
-
-    Decision vector ``[s, vec(X), vec(u)]``: the time-scale multiplier ``s = T / t_c``, the
-    scaled states (7, N d + 1) and the normalised controls (3, N d), ``|u_i| <= 1``. NLP
-    parameters: the slew parameters of :mod:`~solvers.optimal_control.problem`, ``u_scale``
-    (3) and the interval lengths ``h`` (N, summing to 1)."""
-    _, C, _ = radau_data(d)
-    n_nodes, n_ctrl = N * d + 1, N * d
-    residual = dynamics_function("implicit", free_time=True)
-    s = ca.SX.sym("s")
-    X = ca.SX.sym("X", 7, n_nodes)
-    u = ca.SX.sym("u", 3, n_ctrl)
-    params, p_slew = SlewParameters.symbolic(ca.SX)
-    u_scale, h = ca.SX.sym("u_scale", 3), ca.SX.sym("h", N)
-    defects = []
-    for k in range(N):
-        Xk = X[:, k * d: k * d + d + 1]
-        deriv = ca.mtimes(Xk, ca.DM(C)) / h[k]
-        for r in range(d):
-            defects.append(residual(Xk[:, r + 1], deriv[:, r], u_scale * u[:, k * d + r],
-                                    p_slew, s))
-    term, sign = terminal_conditions(X[:, -1], params)
-    g = [initial_conditions(X[:, 0], params), ca.vertcat(*defects), term, sign]
-    n_eq = 7 + 7 * n_ctrl + 6
-    lbg = np.concatenate([np.zeros(n_eq), [0.0]])
-    ubg = np.concatenate([np.zeros(n_eq), [np.inf]])
-    if kind == "norm":
-        g.append(control_bound_rows(u, "norm"))
-        lbg = np.concatenate([lbg, np.full(n_ctrl, -np.inf)])
-        ubg = np.concatenate([ubg, np.ones(n_ctrl)])
-    x = ca.vertcat(s, ca.vec(X), ca.vec(u))
-    nlp = {"x": x, "p": ca.vertcat(p_slew, u_scale, h), "f": s, "g": ca.vertcat(*g)}
-    opts = {"ipopt.tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 0,
-            "print_time": False, "ipopt.sb": "yes", "ipopt.mu_strategy": "adaptive"}
-    solver = ca.nlpsol(f"min_time_lgr_{N}_{d}_{kind}", "ipopt", nlp, opts)
-    lbx = np.concatenate([[1e-3], np.full(7 * n_nodes, -np.inf), np.full(3 * n_ctrl, -1.0)])
-    ubx = np.concatenate([[np.inf], np.full(7 * n_nodes, np.inf), np.full(3 * n_ctrl, 1.0)])
-    return solver, lbx, ubx, lbg, ubg
-
-
-def _mesh_times(h, d):
-    """Scaled node times (N d + 1) and control times (N d) in [0, 1] of a mesh ``h``."""
-    tau, _, _ = radau_data(d)
-    starts = np.concatenate([[0.0], np.cumsum(h)[:-1]])
-    ctrl = (starts[:, None] + h[:, None] * tau[None, :]).ravel()
-    return np.concatenate([[0.0], ctrl]), ctrl
-
-
-def _eigen_axis_guess(case, sc, sign, h, d):
-    """States and controls of a bang-bang eigen-axis slew, duration t_c (S = 1)."""
-    axis, angle = _signed_axis_angle(case.q0, sign * np.asarray(case.qT))
-    nodes, ctrl = _mesh_times(h, d)
-    theta = angle * np.where(nodes < 0.5, 2 * nodes**2, 1 - 2 * (1 - nodes)**2)
-    rate = angle * np.where(nodes < 0.5, 4 * nodes, 4 * (1 - nodes))
-    half = np.concatenate([axis[None, :] * np.sin(theta / 2)[:, None],
-                           np.cos(theta / 2)[:, None]], axis=1)
-    q = quat_multiply(np.broadcast_to(case.q0, half.shape), half)
-    W = rate[:, None] * axis[None, :] + (1 - nodes)[:, None] * case.w0 * sc.t_c \
-        + nodes[:, None] * case.wT * sc.t_c
-    along = axis / sc.bound
-    along = along / max(float(np.max(np.abs(along))), 1e-12)
-    if sc.kind == "norm":
-        along = axis
-    u = np.where(ctrl[:, None] < 0.5, 1.0, -1.0) * along[None, :]
-    return np.concatenate([[1.0], np.hstack([q, W]).ravel(), u.ravel()])
-
-
-def _resample(prev, h_old, h_new, d):
-    """Interpolate a solution (S, nodes, controls) onto a new mesh (linear in time)."""
-    S, X, u = prev
-    nodes_old, ctrl_old = _mesh_times(h_old, d)
-    nodes_new, ctrl_new = _mesh_times(h_new, d)
-    Xn = np.column_stack([np.interp(nodes_new, nodes_old, X[i]) for i in range(7)])
-    un = np.column_stack([_nearest(ctrl_new, ctrl_old, u[i]) for i in range(3)])
-    return np.concatenate([[S], Xn.ravel(), un.ravel()])
-
-
-def _nearest(x_new, x_old, values):
-    idx = np.clip(np.searchsorted(x_old, x_new), 0, len(x_old) - 1)
-    left = np.clip(idx - 1, 0, len(x_old) - 1)
-    choose_left = np.abs(x_new - x_old[left]) < np.abs(x_new - x_old[idx])
-    return values[np.where(choose_left, left, idx)]
-
-
-def _unpack(z, N, d):
-    n_nodes, n_ctrl = N * d + 1, N * d
-    S = float(z[0])
-    X = np.reshape(z[1: 1 + 7 * n_nodes], (7, n_nodes), order="F")
-    u = np.reshape(z[1 + 7 * n_nodes:], (3, n_ctrl), order="F")
-    return S, X, u
-
-
-def _solve_collocation(h, d, P, z0, sc, opt):
-    N = len(h)
-    solver, lbx, ubx, lbg, ubg = _collocation_solver(N, d, sc.kind, opt.ipopt_tol, opt.max_iter)
-    try:
-        sol = solver(x0=z0, p=np.concatenate([P, sc.u_scale, h]), lbx=lbx, ubx=ubx, lbg=lbg,
-                     ubg=ubg)
-    except RuntimeError as exc:  # an evaluation error of the NLP is a result
-        return None, f"exception: {exc}"
-    status = str(solver.stats().get("return_status"))
-    z = np.array(sol["x"]).ravel()
-    return (z if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") else None), status
-
-
-def _refine(h, u, d, jump_tol, split):
-    """Split every interval holding a control jump, or bordering one across a mesh point."""
-    N = len(h)
-    du = np.max(np.abs(np.diff(u, axis=1)), axis=0)
-    marked = set()
-    for j in np.nonzero(du > jump_tol)[0]:
-        marked.add(j // d)
-        marked.add((j + 1) // d)
-    new = []
-    for k in range(N):
-        new.extend([h[k] / split] * split if k in marked else [h[k]])
-    return np.asarray(new), sorted(marked)
-
-
-def _best_start(h, d, P, z_eigen, sc, opt):
-    """Solve from the eigen-axis guess and from ``opt.starts`` seeded perturbations of it.
-
-    The eigen-axis slew is itself a stationary point of the box-bounded problem (its off-axis
-    torques are singular: zero along the whole slew), and IPOPT started on it stays there;
-    Bilimoria and Wie's faster slew is found from perturbed controls. Each perturbation adds to
-    the guessed normalised torque a random offset in [-0.5, 0.5] per axis, constant over each
-    mesh interval, and clips to the bound. Returns the best solution and
-    ``{start: scaled duration}`` (``nan`` where IPOPT failed)."""
-    rng = np.random.default_rng(opt.seed)
-    N = len(h)
-    n_u = 3 * N * d
-    results, best = {}, None
-    for start in range(opt.starts + 1):
-        z = z_eigen.copy()
-        if start:
-            u = np.reshape(z[-n_u:], (3, N * d), order="F")
-            offset = np.repeat(rng.uniform(-0.5, 0.5, (3, N)), d, axis=1)
-            z[-n_u:] = np.clip(u + offset, -1.0, 1.0).ravel(order="F")
-        sol, _ = _solve_collocation(h, d, P, z, sc, opt)
-        results[start] = float(sol[0]) if sol is not None else math.nan
-        if sol is not None and (best is None or sol[0] < best[0]):
-            best = sol
-    return best, results
-
-
-def _collocate(case, sign, opt):
-    """Refined collocation towards ``sign * qT``: returns a dict (or None) and a message."""
-    t_c = _time_scale(case, sign)
-    sc, P = _setup(case, t_c, sign * np.asarray(case.qT))
-    d = opt.degree
-    h = np.full(opt.intervals, 1.0 / opt.intervals)
-    z0, starts = _best_start(h, d, P, _eigen_axis_guess(case, sc, sign, h, d), sc, opt)
-    if z0 is None:
-        return None, f"collocation ({len(h)} intervals): no start converged ({starts})"
-    history = []
-    prev = None
-    for round_ in range(opt.refinements + 1):
-        z, status = (z0, "Solve_Succeeded") if round_ == 0 else \
-            _solve_collocation(h, d, P, z0, sc, opt)
-        if z is None:
-            if prev is None:
-                return None, f"collocation ({len(h)} intervals): IPOPT {status}"
-            break
-        S, X, u = _unpack(z, len(h), d)
-        history.append({"intervals": len(h), "T": S * t_c, "ipopt": status})
-        prev = (h, S, X, u)
-        if round_ == opt.refinements:
-            break
-        h_new, marked = _refine(h, u, d, opt.jump_tol, opt.split)
-        if not marked:  # a continuous control: refine everywhere
-            h_new = np.repeat(h / 2, 2)
-        z0 = _resample((S, X, u), h, h_new, d)
-        h = h_new
-    h, S, X, u = prev
-    return {"sign": sign, "sc": sc, "P": P, "h": h, "d": d, "S": S, "X": X, "u": u,
-            "T": S * t_c, "history": history,
-            "local_optima": sorted({round(v * t_c, 9) for v in starts.values()
-                                    if math.isfinite(v)})}, "ok"
-
-
-# ---------------------------------------------------------------------------------------------
-# Switching structure
-# ---------------------------------------------------------------------------------------------
-def _structure(col, opt):
-    """Phases of (nearly) constant control read off a collocation solution.
-
-    Returns the phase boundaries (scaled times in [0, 1], first 0, last 1), the mean normalised
-    control of each phase, and whether the control is *not* piecewise constant on the bound:
-    away from the jumps some control is strictly inside the bound (a singular or interior arc)
-    or varies within its phase (a norm-bounded torque whose direction turns)."""
-    h, d, u = col["h"], col["d"], col["u"]
-    _, t = _mesh_times(h, d)
-    jump = np.max(np.abs(np.diff(u, axis=1)), axis=0) > opt.jump_tol
-    # a switch between control points j and j + 1 at the zero crossing of the axis that flips
-    # (linear interpolation); for a norm bound (no sign change) at the midpoint
-    cuts = []
-    for j in np.nonzero(jump)[0]:
-        flips = [i for i in range(3) if u[i, j] * u[i, j + 1] < 0]
-        if flips:
-            i = max(flips, key=lambda i: abs(u[i, j + 1] - u[i, j]))
-            frac = u[i, j] / (u[i, j] - u[i, j + 1])
-        else:
-            frac = 0.5
-        cuts.append(t[j] + frac * (t[j + 1] - t[j]))
-    # merge cuts closer than a collocation spacing (one switch smeared over two points)
-    merged = []
-    for c in cuts:
-        if merged and c - merged[-1] < 0.5 * float(np.min(h)):
-            merged[-1] = 0.5 * (merged[-1] + c)
-        else:
-            merged.append(c)
-    bounds = np.concatenate([[0.0], merged, [1.0]])
-    controls, interior = [], False
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        inside = (t > a) & (t < b)
-        if not inside.any():
-            inside = np.abs(t - 0.5 * (a + b)) == np.min(np.abs(t - 0.5 * (a + b)))
-        mean = u[:, inside].mean(axis=1)
-        controls.append(mean)
-        # points far from the phase ends whose control is strictly inside the bound, or
-        # differs from the phase's mean (a norm-bounded direction that turns)
-        away = inside & (t - a > 2 * np.max(h)) & (b - t > 2 * np.max(h))
-        if away.any():
-            level = (np.abs(u[:, away]) if col["sc"].kind == "box"
-                     else np.linalg.norm(u[:, away], axis=0, keepdims=True))
-            interior |= bool(np.any(level < 1.0 - 1e-3))
-            steady = u[:, away]
-            interior |= bool(np.max(np.abs(steady - steady.mean(axis=1, keepdims=True))) > 1e-3)
-    return bounds, np.asarray(controls), interior
-
-
-# ---------------------------------------------------------------------------------------------
-# Stage 2: switch times (phase durations) and phase torques as variables
-# ---------------------------------------------------------------------------------------------
-@functools.lru_cache(maxsize=1)
-def _rk4_step():
-    """CasADi function ``(x, U, h, p) -> x`` after one classical Runge-Kutta step of length
-    ``h`` (scaled time) with the scaled torque ``U`` held (the problem's explicit dynamics)."""
-    f = dynamics_function("explicit")
-    x, U, hs = ca.SX.sym("x", 7), ca.SX.sym("U", 3), ca.SX.sym("h")
-    p = ca.SX.sym("p", N_PARAMETERS)
-    k1 = f(x, U, p)
-    k2 = f(x + hs / 2 * k1, U, p)
-    k3 = f(x + hs / 2 * k2, U, p)
-    k4 = f(x + hs * k3, U, p)
-    return ca.Function("rk4_step", [x, U, hs, p], [x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-
-
-@functools.lru_cache(maxsize=16)
-def _phase_problem(n_phases, n_steps, kind, tol, max_iter):
-    """The switch-time NLP: phase durations (and, for a norm bound, torque directions).
-
-    Box: the phase torques are fixed at the vertices ``+-b_i`` found by the collocation, the
-    unknowns are the durations alone. Norm: each phase torque is ``m v_j / |v_j|`` with
-    ``v_j`` free, so it lies on the bound exactly (an inequality ``|u| <= 1`` would be met by
-    IPOPT only to its constraint tolerance, which shortens T by as much)."""
-    phase = _rk4_step().mapaccum("rk4_phase", n_steps, [0], [0])
-    D = ca.MX.sym("D", n_phases)
-    v = ca.MX.sym("v", 3, n_phases)
-    params, p_slew = SlewParameters.symbolic(ca.MX)
-    u_scale = ca.MX.sym("u_scale", 3)
-    x = ca.vertcat(params.q0, params.w0)
-    for j in range(n_phases):
-        u = v[:, j] / ca.norm_2(v[:, j]) if kind == "norm" else v[:, j]
-        traj = phase(x, ca.repmat(u_scale * u, 1, n_steps), D[j] / n_steps, p_slew)
-        x = traj[:, -1]
-    term, sign = terminal_conditions(x, params)
-    p = ca.vertcat(p_slew, u_scale)
-    if kind == "norm":
-        z = ca.vertcat(D, ca.vec(v))
-    else:
-        z = D
-        p = ca.vertcat(p, ca.vec(v))
-    nlp = {"x": z, "p": p, "f": ca.sum1(D), "g": ca.vertcat(term, sign)}
-    opts = {"ipopt.tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 0,
-            "print_time": False, "ipopt.sb": "yes"}
-    solver = ca.nlpsol("min_time_phases", "ipopt", nlp, opts)
-    n_z = n_phases * (4 if kind == "norm" else 1)
-    lbx = np.concatenate([np.zeros(n_phases), np.full(n_z - n_phases, -np.inf)])
-    ubx = np.full(n_z, np.inf)
-    return solver, lbx, ubx, np.zeros(7), np.concatenate([np.zeros(6), [np.inf]])
-
-
-def _solve_phases(P, durations, controls, sc, n_steps, opt):
-    """Solve the switch-time NLP; ``((D, u), status, lam_g)`` with ``u`` on the bound."""
-    kind = sc.kind
-    n = len(durations)
-    unknowns = n * (4 if kind == "norm" else 1)
-    if unknowns < 6:
-        return None, (f"{n} phases give {unknowns} unknowns for 6 terminal conditions: this "
-                      "structure cannot reach the target"), None
-    solver, lbx, ubx, lbg, ubg = _phase_problem(n, n_steps, kind, opt.ipopt_tol, opt.max_iter)
-    controls = np.asarray(controls, float)
-    p = np.concatenate([P, sc.u_scale])
-    if kind == "norm":
-        z0 = np.concatenate([durations, controls.ravel()])
-    else:
-        z0 = np.asarray(durations, float)
-        p = np.concatenate([p, controls.ravel()])
-    try:
-        sol = solver(x0=z0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    except RuntimeError as exc:
-        return None, f"exception: {exc}", None
-    status = str(solver.stats().get("return_status"))
-    z = np.array(sol["x"]).ravel()
-    D = z[:n]
-    ok = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-    status = f"IPOPT {status}"
-    u = _snap(np.reshape(z[n:], (n, 3)), kind) if kind == "norm" else controls
-    return (D, u) if ok else None, status, np.array(sol["lam_g"]).ravel()
-
-
-def _snap(u, kind):
-    """Phase controls pushed to the bound (box: each axis to +-1; norm: unit length)."""
-    if kind == "box":
-        return np.where(u >= 0, 1.0, -1.0)
-    return u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
-
-
-def _simplify(D, u, kind, S):
-    """Drop phases shorter than 1e-9 of the slew, merge neighbours with the same torque."""
-    keep = D > 1e-9 * S
-    D, u = D[keep], u[keep]
-    outD, outu = [], []
-    for dj, uj in zip(D, u):
-        if outu and np.allclose(_snap(uj[None], kind), _snap(outu[-1][None], kind)):
-            outD[-1] += dj
-        else:
-            outD.append(dj)
-            outu.append(uj)
-    return np.asarray(outD), np.asarray(outu)
-
-
-def _switch_time_stage(col, opt):
-    """Solve the phase problem from a collocation's structure; dict of results or a message."""
-    sc, P, S = col["sc"], col["P"], col["S"]
-    bounds, controls, interior = _structure(col, opt)
-    col["interior"] = interior
-    if interior:
-        return None, ("the collocation torque is not piecewise constant on the bound (a singular "
-                      "or interior arc, or a norm-bounded torque whose direction turns): the "
-                      "switch-time stage does not apply")
-    D = np.diff(bounds) * S
-    u = _snap(controls, sc.kind)
-    for _ in range(4):
-        sol, status, lam = _solve_phases(P, D, u, sc, opt.steps_per_phase, opt)
-        if sol is None:
-            return None, f"switch-time problem ({len(D)} phases): {status}"
-        D_new, u_new = _simplify(*sol, sc.kind, float(np.sum(sol[0])))
-        if len(D_new) == len(sol[0]):
-            D, u = sol
-            break
-        D, u = D_new, u_new
-    else:
-        return None, "switch-time problem: the structure kept changing"
-    # step doubling: the same structure integrated with twice the steps; while T moves by more
-    # than integration_rtol, four times the steps (the RK4 error falls 256-fold) and again
-    steps = opt.steps_per_phase
-    for _ in range(3):
-        fine, status_fine, _ = _solve_phases(P, D, u, sc, 2 * steps, opt)
-        S_fine = float(np.sum(fine[0])) if fine is not None else math.nan
-        S = float(np.sum(D))
-        if not abs(S_fine - S) > opt.integration_rtol * S or steps >= opt.max_steps_per_phase:
-            break
-        more, status_more, lam_more = _solve_phases(P, D, u, sc, 4 * steps, opt)
-        if more is None:
-            break
-        (D, u), status, lam, steps = more, status_more, lam_more, 4 * steps
-    return {"D": D, "u": u, "S": float(np.sum(D)), "S_fine": S_fine, "lam": lam,
-            "steps": steps, "ipopt": status, "ipopt_fine": status_fine}, "ok"
-
-
-def _switching_function_violation(col, stage, opt):
-    """Largest violation of the minimum principle along the phase solution (0 is optimal).
-
-    ``sigma_k = d(lam^T g)/dU_k`` is the gradient of the terminal-constraint Lagrangian of the
-    phase problem with respect to the torque held over RK step ``k``. Where the torque is at
-    its bound, no admissible perturbation may decrease the Lagrangian: box, ``u_i sigma_i <= 0``
-    per axis; norm, ``u`` anti-parallel to ``sigma``. Returns the largest relative violation
-    (box: ``max(u_i sigma_i, 0) / max|sigma|``; norm: ``1 + u.sigma/|sigma|``) over the steps
-    at least one step away from a switch, and the number of steps checked."""
-    P, sc = col["P"], col["sc"]
-    D, u, lam = stage["D"], stage["u"], stage["lam"]
-    n = stage["steps"]
-    n_total = n * len(D)
-    chain = _rk4_step().mapaccum("rk4_chain", n_total, [0], [0])
-    Useq = ca.MX.sym("U", 3, n_total)
-    params = SlewParameters.from_vector(P)
-    x0 = ca.DM(np.concatenate([params.q0, params.w0]))
-    xT = chain(x0, Useq, ca.DM(np.repeat(D / n, n)).T, ca.DM(P))[:, -1]
-    term, sign = terminal_conditions(xT, SlewParameters.from_vector(ca.DM(P)))
-    lagr = ca.dot(ca.DM(lam[:6]), term) + lam[6] * sign
-    grad = ca.Function("sigma", [Useq], [ca.gradient(lagr, Useq)])
-    U_num = np.repeat((u * sc.u_scale[None, :]).T, n, axis=1)
-    sigma = np.array(grad(U_num))
-    unorm = np.repeat(u.T, n, axis=1)
-    interior = np.ones(n_total, bool)
-    for j in range(1, len(D)):
-        interior[j * n - 1: j * n + 1] = False  # the steps next to a switch
-    if sc.kind == "box":
-        # sigma per unit of normalised control
-        s = sigma * sc.u_scale[:, None]
-        scale = max(float(np.max(np.abs(s))), 1e-300)
-        viol = np.max(np.maximum(unorm * s, 0.0), axis=0) / scale
-    else:
-        norms = np.maximum(np.linalg.norm(sigma, axis=0), 1e-300)
-        viol = 1.0 + np.sum(unorm * sigma, axis=0) / norms
-    return float(np.max(viol[interior])), int(np.sum(interior))
-
-
-# ---------------------------------------------------------------------------------------------
-# Re-integration (scipy, solvers.core.dynamics: independent of the CasADi model)
-# ---------------------------------------------------------------------------------------------
-def _reintegrate(case, segments, q_target):
-    """Integrate torque segments ``(duration, torque_function(t_local))`` with DOP853."""
-    I, Iinv, hb = case.inertia, case.inertia_inv, case.momentum_bias
-    y = np.concatenate([case.q0, case.w0])
-    for duration, torque in segments:
-        def rhs(t, yy, torque=torque):
-            return np.concatenate([quat_derivative(yy[:4], yy[4:]),
-                                   angular_acceleration(I, Iinv, hb, yy[4:], torque(t))])
-
-        sol = solve_ivp(rhs, (0.0, duration), y, method="DOP853", rtol=1e-13,
-                        atol=np.concatenate([np.full(4, 1e-15), np.full(3, 1e-16)]))
-        if not sol.success:
-            raise RuntimeError(f"re-integration failed: {sol.message}")
-        y = sol.y[:, -1]
-    return {"err_T_deg": float(np.degrees(eigen_angle(y[:4], q_target))),
-            "rate_err_T_deg_s": float(np.degrees(np.linalg.norm(y[4:] - case.wT))),
-            "quat_norm_T": float(np.linalg.norm(y[:4]))}
-
-
-def _phase_segments(stage, sc):
-    return [(dj * sc.t_c, (lambda t, M=uj * sc.bound: M)) for dj, uj in zip(stage["D"], stage["u"])]
-
-
-def _collocation_segments(col):
-    """The collocation torque: per interval the polynomial through its collocation points."""
-    sc, h, d, u = col["sc"], col["h"], col["d"], col["u"]
-    tau, _, _ = radau_data(d)
-    T = col["T"]
-    segs = []
-    for k, hk in enumerate(h):
-        vals = (u[:, k * d:(k + 1) * d] * sc.bound[:, None]).T  # (d, 3) N m
-        coeffs = np.linalg.solve(np.vander(tau, increasing=True), vals)
-        length = hk * T
-
-        def torque(t, coeffs=coeffs, length=length):
-            s = t / length
-            M = coeffs[-1].copy()
-            for c in coeffs[-2::-1]:
-                M = M * s + c
-            return M
-
-        segs.append((length, torque))
-    return segs
-
-
 def _structure_dict(phases):
     """Phases and per-axis switch times of a list of (start, duration, torque)."""
     out = {"phases": [{"start": a, "duration": dur, "torque": list(M)} for a, dur, M in phases]}
@@ -811,35 +266,35 @@ def _solve_sign(case, sign, opt):
     col, msg = _collocate(case, sign, opt)
     if col is None:
         return {"sign": sign, "status": "failed", "message": msg}
-    sc = col["sc"]
-    out = {"sign": sign, "col": col, "T_collocation": col["T"], "T_switch_times": math.nan,
-           "local_optima": col["local_optima"]}
+    sc = col.sc
+    out = {"sign": sign, "col": col, "T_collocation": col.T, "T_switch_times": math.nan,
+           "local_optima": col.local_optima}
     problems = []
-    history = col["history"]
+    history = col.history
     mesh_change = (abs(history[-1]["T"] - history[-2]["T"]) / history[-1]["T"]
                    if len(history) > 1 else math.nan)
     checks = {"collocation_mesh": history, "collocation_mesh_change": mesh_change,
-              "collocation_local_optima": col["local_optima"]}
+              "collocation_local_optima": col.local_optima}
     stage = None
     if opt.switch_times:
         stage, stage_msg = _switch_time_stage(col, opt)
         if stage is None:
             problems.append(stage_msg)
     if stage is not None:
-        T_sw = stage["S"] * sc.t_c
+        T_sw = stage.S * sc.t_c
         out["T_switch_times"] = T_sw
-        starts = np.concatenate([[0.0], np.cumsum(stage["D"])[:-1]]) * sc.t_c
+        starts = np.concatenate([[0.0], np.cumsum(stage.D)[:-1]]) * sc.t_c
         phases = [(float(a), float(dj * sc.t_c), (uj * sc.bound).tolist())
-                  for a, dj, uj in zip(starts, stage["D"], stage["u"])]
-        step_change = abs(stage["S_fine"] - stage["S"]) / stage["S"]
-        resim = _reintegrate(case, _phase_segments(stage, sc), q_target)
+                  for a, dj, uj in zip(starts, stage.D, stage.u)]
+        step_change = abs(stage.S_fine - stage.S) / stage.S
+        resim = reintegrate_segments(case, _phase_segments(stage, sc), q_target)
         violation, n_checked = _switching_function_violation(col, stage, opt)
-        rel = abs(col["T"] - T_sw) / T_sw
-        checks.update({"phases": len(stage["D"]), "steps_per_phase": stage["steps"],
+        rel = abs(col.T - T_sw) / T_sw
+        checks.update({"phases": len(stage.D), "steps_per_phase": stage.steps,
                        "step_doubling_change": step_change,
                        "switching_function_violation": violation,
                        "switching_function_steps": n_checked, "resim": resim,
-                       "ipopt": stage["ipopt"]})
+                       "ipopt": stage.ipopt})
         sw_problems = []
         if not step_change <= opt.integration_rtol:
             sw_problems.append(f"T changes by {step_change:.1e} (relative) when the RK steps "
@@ -854,7 +309,7 @@ def _solve_sign(case, sign, opt):
             sw_problems.append(f"the switching function has the wrong sign (violation "
                                f"{violation:.1e}): the structure is not an extremal")
         if not rel <= opt.agreement_rtol:
-            sw_problems.append(f"collocation ({col['T']:.9g} s) and switch-time "
+            sw_problems.append(f"collocation ({col.T:.9g} s) and switch-time "
                                f"({T_sw:.9g} s) estimates differ by {rel:.1e} (relative)")
         out.update({"relative_difference": rel, "phases": phases})
         if not sw_problems:
@@ -865,7 +320,7 @@ def _solve_sign(case, sign, opt):
             return out
         problems += sw_problems
     # the collocation route
-    resim = _reintegrate(case, _collocation_segments(col), q_target)
+    resim = reintegrate_segments(case, _collocation_segments(col), q_target)
     checks["collocation_resim"] = resim
     col_problems = []
     if not mesh_change <= opt.mesh_rtol:
@@ -879,19 +334,19 @@ def _solve_sign(case, sign, opt):
                             f"{resim['rate_err_T_deg_s']:.1e} deg/s")
     if "phases" not in out:
         bounds, controls, _ = _structure(col, opt)
-        out["phases"] = [(float(a * col["T"]), float((b - a) * col["T"]),
+        out["phases"] = [(float(a * col.T), float((b - a) * col.T),
                           (c * sc.bound).tolist()) for a, b, c in
                          zip(bounds[:-1], bounds[1:], controls)]
     out["checks"] = checks
-    out["interior"] = col.get("interior", _structure(col, opt)[2])
+    out["interior"] = col.interior if col.interior is not None else _structure(col, opt)[2]
     if not col_problems:
         out.update({"status": "certified", "certification": "collocation-refined",
-                    "T": col["T"], "message": "refined collocation"
+                    "T": col.T, "message": "refined collocation"
                     + (f" ({'; '.join(problems)})" if problems else "")})
     else:
         out.update({"status": "unconverged", "certification": "",
                     "T": out["T_switch_times"] if math.isfinite(out["T_switch_times"])
-                    else col["T"], "message": "; ".join(problems + col_problems)})
+                    else col.T, "message": "; ".join(problems + col_problems)})
     return out
 
 

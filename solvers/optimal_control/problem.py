@@ -1,8 +1,8 @@
 """The slew optimal-control problem, defined once: model, boundary conditions, objective, bounds.
 
 Every transcription of slewbench (Legendre-Gauss-Radau collocation,
-:mod:`solvers.optimal_control.transcription_lgr`; Hermite-Simpson,
-:mod:`solvers.optimal_control.transcription_hs`; the ``casadi.Opti`` performance baseline,
+:mod:`solvers.optimal_control.transcriptions.lgr`; Hermite-Simpson,
+:mod:`solvers.optimal_control.transcriptions.hermite_simpson`; the ``casadi.Opti`` performance baseline,
 :mod:`benchmark.optimum_baseline`; the minimum-time problem) builds its NLP from the functions of
 this module and from nothing else: the rigid-body model, the boundary conditions, the objective
 and the control bounds exist here only. The functions take and return CasADi expressions of any
@@ -71,17 +71,20 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+# the model's expressions (CasADi) are defined in .model and named here too: the problem's one
+# place for transcriptions to import from
+from .model import (CONTROL_SIZE, STATE_SIZE, control_bound_rows, dynamics_residual,
+                    euler_residual, initial_conditions, kinematics, norm_bound_constraint,
+                    quat_product, rate_derivative, running_cost, state_derivative,
+                    terminal_conditions)
+
 __all__ = ["STATE_SIZE", "CONTROL_SIZE", "PARAMETER_LAYOUT", "N_PARAMETERS", "SlewParameters",
            "Scale", "ControlBound", "quat_product", "kinematics", "euler_residual",
            "rate_derivative", "state_derivative", "dynamics_residual", "dynamics_function",
            "initial_conditions", "terminal_conditions", "running_cost",
            "norm_bound_constraint", "control_bound_rows", "scaled_parameters",
-           "with_bound_rows", "ConstraintBoundsMixin"]
+           "with_bound_rows", "SlewProblem"]
 
-#: Rows of the scaled state ``S``: quaternion ``[x, y, z, w]`` (4), then ``W = T_ref omega`` (3).
-STATE_SIZE = 7
-#: Rows of the scaled control ``U = M T_ref^2 / I_c`` (body axes).
-CONTROL_SIZE = 3
 
 #: ``(name, shape)`` of each field of the parameter vector, in order. Matrices are stored
 #: column-major (they are symmetric, so either order reads the same). ``inertia_inv`` is derived
@@ -207,7 +210,7 @@ class SlewParameters:
             ``I_c`` and ``T_ref``.
         """
         inertia = np.asarray(inertia, dtype=float)
-        scale = Scale(float(np.trace(inertia) / 3.0), float(reference_time))
+        scale = Scale.of(inertia, reference_time)
         ic, T = scale.inertia, scale.time
         In = inertia / ic
         params = cls(In, np.asarray(bias, dtype=float) * T / ic, np.asarray(q0, dtype=float),
@@ -241,6 +244,24 @@ class Scale:
 
     inertia: float
     time: float
+
+    @classmethod
+    def of(cls, inertia, reference_time) -> "Scale":
+        """The scale of a body and a reference time.
+
+        Parameters
+        ----------
+        inertia : array_like, shape (3, 3)
+            Inertia ``I`` (kg m^2, body axes).
+        reference_time : float
+            ``T_ref`` (s).
+
+        Returns
+        -------
+        Scale
+            ``I_c = trace(I) / 3`` and ``T_ref``.
+        """
+        return cls(float(np.trace(np.asarray(inertia, dtype=float)) / 3.0), float(reference_time))
 
     @property
     def cost(self) -> float:
@@ -338,30 +359,125 @@ class ControlBound:
         return np.max(np.abs(U) / np.asarray(self.box, dtype=float)[:, None], axis=0)
 
 
-class ConstraintBoundsMixin:
-    """``constraint_bounds`` of a built NLP of the slew: its ``lbg``, ``ubg`` with the
-    control-bound rows (every row after ``n_base_constraints``) filled in for a case.
+@dataclasses.dataclass(frozen=True)
+class SlewProblem:
+    """One slew as an optimal-control problem, built once from a case: what every consumer
+    (the optimum, its bounded variant, the minimum time, the sensitivities, the receding
+    re-solves) starts from.
 
-    The transcriptions (:mod:`solvers.optimal_control.transcription_lgr`,
-    :mod:`solvers.optimal_control.transcription_hs`) mix it in; each gives ``lbg``, ``ubg``,
-    ``bound_kind`` and its own ``n_base_constraints``.
+    The dynamics, boundary conditions, objective and path constraints are those of this
+    module (:func:`dynamics_function`, :func:`initial_conditions`, :func:`terminal_conditions`,
+    :func:`running_cost`, :func:`control_bound_rows`); a :class:`SlewProblem` holds the case's
+    data for them: the target, the scale of the scaled variables, the scaled control bound,
+    and which problem it is (fixed or free final time, minimum torque or minimum time).
+
+    Attributes
+    ----------
+    case : Case
+        The slew (body, ``q0``, ``w0``, duration, actuator).
+    qT : ndarray, shape (4,)
+        Target attitude ``[x, y, z, w]`` (unit, inertial to body); the reference of a target
+        sign ``+-1``.
+    wT : ndarray, shape (3,)
+        Target body rate (rad/s, body axes).
+    scale : Scale
+        ``I_c`` and the reference time ``T_ref`` (the duration of a fixed-time problem, a
+        guess of the minimum time of a free-time one).
+    bound : ControlBound or None
+        The scaled control bound of ``case.actuator``.
+    objective : str
+        ``"min_torque"`` (``integral M.M dt``) or ``"min_time"``.
+    free_time : bool
+        Whether the final time is a decision variable (``T = s T_ref``).
     """
 
-    def constraint_bounds(self, bound: "ControlBound | None"):
-        """``(lbg, ubg)`` of this NLP for a case's control bound.
+    case: Any
+    qT: np.ndarray
+    wT: np.ndarray
+    scale: Scale
+    bound: ControlBound | None
+    objective: str = "min_torque"
+    free_time: bool = False
+
+    @classmethod
+    def from_case(cls, case, terminal=None) -> "SlewProblem":
+        """The fixed-time minimum-torque problem of a case (Eq 52, 53).
 
         Parameters
         ----------
-        bound : ControlBound or None
-            The scaled bound (its kind must be the NLP's ``bound_kind``).
+        case : Case
+        terminal : (qT, wT), optional
+            Overrides the case's target (quaternion ``[x, y, z, w]`` inertial to body,
+            normalised here; body rate rad/s), e.g. the state a law actually reached.
 
         Returns
         -------
-        lbg, ubg : ndarray
-            Copies of ``lbg``, ``ubg`` with the control-bound rows filled in.
+        SlewProblem
         """
-        return with_bound_rows(self.lbg, self.ubg, self.n_base_constraints, self.bound_kind,
-                               bound)
+        qT, wT = (case.qT, case.wT) if terminal is None else terminal
+        qT = np.asarray(qT, float) / np.linalg.norm(qT)
+        wT = np.asarray(wT, float)
+        scale = Scale.of(case.inertia, case.duration)
+        return cls(case, qT, wT, scale,
+                   ControlBound.from_actuator(getattr(case, "actuator", None), scale))
+
+    @classmethod
+    def minimum_time(cls, case, reference_time, q_target) -> "SlewProblem":
+        """The free-time minimum-time problem of a case under its actuator limit.
+
+        Parameters
+        ----------
+        case : Case
+            With an actuator limit.
+        reference_time : float
+            ``T_ref`` (s), a guess of the minimum time.
+        q_target : array_like, shape (4,)
+            The signed target attitude ``[x, y, z, w]`` (inertial to body), taken as given.
+
+        Returns
+        -------
+        SlewProblem
+        """
+        scale = Scale.of(case.inertia, reference_time)
+        return cls(case, np.asarray(q_target, dtype=float), np.asarray(case.wT, dtype=float),
+                   scale, ControlBound.from_actuator(case.actuator, scale), "min_time", True)
+
+    @property
+    def duration(self) -> float:
+        """The case's duration T (s)."""
+        return self.case.duration
+
+    @property
+    def bound_kind(self) -> str | None:
+        """``None``, ``"box"`` or ``"norm"``: the control-bound variant of the NLPs."""
+        return None if self.bound is None else self.bound.kind
+
+    @property
+    def cost_floor(self) -> float:
+        """The cost floor of relative cost figures (:func:`solvers.core.gap.cost_floor`)."""
+        from ..core.gap import cost_floor
+
+        return cost_floor(self.case.inertia, self.case.duration)
+
+    def parameters(self, sign: int) -> np.ndarray:
+        """The NLP parameters towards the target ``sign * qT`` (:func:`scaled_parameters`).
+
+        Parameters
+        ----------
+        sign : int
+            +1 or -1.
+
+        Returns
+        -------
+        ndarray, shape (N_PARAMETERS,)
+        """
+        c = self.case
+        if self.free_time:
+            params, _ = SlewParameters.scaled(c.inertia, c.momentum_bias, self.scale.time,
+                                              c.q0, c.w0, sign * self.qT, self.wT)
+            return params.vector()
+        return scaled_parameters(c.inertia, c.momentum_bias, self.case.duration, c.q0, c.w0,
+                                 sign * self.qT, self.wT)[0]
 
 
 def with_bound_rows(lbg, ubg, n_base: int, nlp_bound_kind, bound: "ControlBound | None"):
@@ -391,133 +507,6 @@ def with_bound_rows(lbg, ubg, n_base: int, nlp_bound_kind, bound: "ControlBound 
     if bound is not None and n_rows:
         lbg[-n_rows:], ubg[-n_rows:] = bound.row_limits(n_rows)
     return lbg, ubg
-
-
-def quat_product(p, q):
-    """Hamilton product ``p (x) q`` of scalar-last quaternions, as CasADi expressions.
-
-    The same formula as :func:`solvers.core.attitude.quat_multiply`:
-    ``[pw qv + qw pv + pv x qv, pw qw - pv.qv]``.
-
-    Parameters
-    ----------
-    p, q : casadi expression, shape (4,)
-        Quaternions ``[x, y, z, w]``.
-
-    Returns
-    -------
-    casadi expression, shape (4,)
-    """
-    pv, pw = p[:3], p[3]
-    qv, qw = q[:3], q[3]
-    vec = pw * qv + qw * pv + ca.cross(pv, qv)
-    return ca.vertcat(vec, pw * qw - ca.dot(pv, qv))
-
-
-def kinematics(q, W):
-    """``dq/dtau = 1/2 q (x) [W, 0]`` (inertial-to-body ``q``, body rate ``W``; scaled time).
-
-    Parameters
-    ----------
-    q : casadi expression, shape (4,)
-        Quaternion ``[x, y, z, w]`` (any norm).
-    W : casadi expression, shape (3,)
-        Scaled body rate ``T_ref omega`` (body axes).
-
-    Returns
-    -------
-    casadi expression, shape (4,)
-    """
-    return 0.5 * quat_product(q, ca.vertcat(W, 0))
-
-
-def _gyroscopic(W, params: SlewParameters):
-    # W x (In W + Hn): the gyroscopic torque of the body and the bias (scaled)
-    return ca.cross(W, ca.mtimes(params.inertia, W) + params.bias)
-
-
-def euler_residual(W, dW, U, params: SlewParameters):
-    """Euler's equation with momentum bias, implicit (paper Eq 53, scaled):
-    ``In dW + W x (In W + Hn) - U`` (zero on a solution, ``s = 1``).
-
-    Parameters
-    ----------
-    W, dW, U : casadi expression, shape (3,)
-        Scaled body rate, its derivative in scaled time and scaled torque (body axes).
-    params : SlewParameters
-
-    Returns
-    -------
-    casadi expression, shape (3,)
-    """
-    return ca.mtimes(params.inertia, dW) + _gyroscopic(W, params) - U  # Eq 53
-
-
-def rate_derivative(W, U, params: SlewParameters):
-    """Euler's equation with momentum bias, explicit (paper Eq 53, scaled, ``s = 1``):
-    ``dW/dtau = In^-1 (U - W x (In W + Hn))``.
-
-    Parameters
-    ----------
-    W, U : casadi expression, shape (3,)
-        Scaled body rate and torque (body axes).
-    params : SlewParameters
-
-    Returns
-    -------
-    casadi expression, shape (3,)
-    """
-    return ca.mtimes(params.inertia_inv, U - _gyroscopic(W, params))  # Eq 53
-
-
-def state_derivative(S, U, params: SlewParameters, time_scale=None):
-    """``dS/dtau`` of the scaled state (explicit form).
-
-    Parameters
-    ----------
-    S : casadi expression, shape (7,)
-        ``[q; W]``: quaternion ``[x, y, z, w]`` and ``W = T_ref omega`` (body axes).
-    U : casadi expression, shape (3,)
-        ``U = M T_ref^2 / I_c`` (body axes).
-    params : SlewParameters
-    time_scale : casadi expression or float, optional
-        The multiplier ``s = T / T_ref`` (a decision variable of a free-time problem); None
-        for ``s = 1`` (no multiplication in the graph).
-
-    Returns
-    -------
-    casadi expression, shape (7,)
-    """
-    q, W = S[0:4], S[4:7]
-    f = ca.vertcat(kinematics(q, W), rate_derivative(W, U, params))
-    return f if time_scale is None else time_scale * f
-
-
-def dynamics_residual(S, dS, U, params: SlewParameters, time_scale=None):
-    """Collocation residual of the scaled dynamics (implicit form, no inverse inertia).
-
-    ``[dq - s 1/2 q (x) [W, 0];  In dW + s (W x (In W + Hn) - U)]``, zero on a solution.
-
-    Parameters
-    ----------
-    S, dS : casadi expression, shape (7,)
-        Scaled state ``[q; W]`` and its derivative in scaled time ``tau``.
-    U : casadi expression, shape (3,)
-        Scaled torque (body axes).
-    params : SlewParameters
-    time_scale : casadi expression or float, optional
-        ``s = T / T_ref``; None for ``s = 1``.
-
-    Returns
-    -------
-    casadi expression, shape (7,)
-    """
-    q, W = S[0:4], S[4:7]
-    dq, dW = dS[0:4], dS[4:7]
-    if time_scale is None:
-        return ca.vertcat(dq - kinematics(q, W), euler_residual(W, dW, U, params))
-    return ca.vertcat(dq - time_scale * kinematics(q, W),
-                      ca.mtimes(params.inertia, dW) + time_scale * (_gyroscopic(W, params) - U))
 
 
 _FUNCTIONS: dict = {}
@@ -559,110 +548,6 @@ def dynamics_function(form: str = "explicit", free_time: bool = False) -> ca.Fun
                                       inputs, [out], names + (["s"] if free_time else []),
                                       ["dS" if form == "explicit" else "residual"])
     return _FUNCTIONS[key]
-
-
-def initial_conditions(S0, params: SlewParameters):
-    """``S(0) - [q0; W0]`` (7 equalities).
-
-    Parameters
-    ----------
-    S0 : casadi expression, shape (7,)
-        The scaled state at ``tau = 0``.
-    params : SlewParameters
-
-    Returns
-    -------
-    casadi expression, shape (7,)
-    """
-    return ca.vertcat(S0[0:4] - params.q0, S0[4:7] - params.w0)
-
-
-def terminal_conditions(Sf, params: SlewParameters):
-    """Terminal attitude and rate (see "Boundary conditions" in the module docstring).
-
-    Parameters
-    ----------
-    Sf : casadi expression, shape (7,)
-        The scaled state at ``tau = 1``.
-    params : SlewParameters
-
-    Returns
-    -------
-    equalities : casadi expression, shape (6,)
-        Vector part of ``qT_s^-1 (x) q(1)`` (3, zero at the target attitude), then
-        ``W(1) - WT`` (3).
-    sign : casadi expression, shape (1,)
-        Scalar part of ``qT_s^-1 (x) q(1)``; ``>= 0`` selects the sign ``qT_s``.
-    """
-    qTs = params.qT
-    rel = quat_product(ca.vertcat(-qTs[0:3], qTs[3]), Sf[0:4])
-    return ca.vertcat(rel[0:3], Sf[4:7] - params.wT), rel[3]
-
-
-def running_cost(U, time_scale=None):
-    """Integrand of the objective in scaled time (paper Eq 52): ``s U.U``.
-
-    ``J = Scale.cost * integral_0^1 running_cost dtau`` (N^2 m^2 s).
-
-    Parameters
-    ----------
-    U : casadi expression, shape (3,)
-        Scaled torque.
-    time_scale : casadi expression or float, optional
-        ``s = T / T_ref`` (``dt = s T_ref dtau``); None for ``s = 1``.
-
-    Returns
-    -------
-    casadi expression, scalar
-    """
-    f = ca.dot(U, U)  # Eq 52
-    return f if time_scale is None else time_scale * f
-
-
-def norm_bound_constraint(U):
-    """The norm-bound constraint function of one control column: ``U.U``, to be kept
-    ``<= ControlBound.norm ** 2``.
-
-    Parameters
-    ----------
-    U : casadi expression, shape (3,)
-        Scaled torque.
-
-    Returns
-    -------
-    casadi expression, scalar
-    """
-    return ca.dot(U, U)
-
-
-def control_bound_rows(U, bound_kind):
-    """The control-bound constraint rows at the control columns ``U``, in the row order of
-    :meth:`ControlBound.row_limits`: a box bound's rows are the three torque components of each
-    column in turn, a norm bound's rows :func:`norm_bound_constraint` of each column.
-
-    Parameters
-    ----------
-    U : casadi SX or MX, shape (3, n)
-        Scaled torques (body axes), one column per point where the bound is held.
-    bound_kind : str
-        ``"box"`` or ``"norm"``.
-
-    Returns
-    -------
-    casadi expression, shape (3 n, 1) for a box, (n, 1) for a norm bound
-
-    Raises
-    ------
-    ValueError
-        For any other ``bound_kind``.
-    """
-    if bound_kind == "box":
-        return ca.vec(U)
-    if bound_kind == "norm":
-        u = ca.SX.sym("u", CONTROL_SIZE)
-        column = ca.Function("norm_bound", [u], [norm_bound_constraint(u)])
-        return ca.vec(column.map(U.shape[1], "serial")(U))
-    raise ValueError(f"bound_kind must be None, 'box' or 'norm', got {bound_kind!r}")
 
 
 def scaled_parameters(inertia, bias, duration, q0, w0, qT_signed, wT):
