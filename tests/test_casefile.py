@@ -338,13 +338,13 @@ def test_unreachable_qT_next_reported_on_field(tmp_path, monkeypatch):
     The least-squares root-find converges for every reachable-looking target we tried (even
     180 deg in one period), so the failure is injected where Case.build looks it up.
     """
-    import solvers.core.case
+    import solvers.core.case_data  # where Case.build looks it up
 
     def unreachable(*args, **kwargs):
         raise ValueError("no torque-free motion reaches qT_next from qT in one sample period "
                          "(residual 1.00e-02 rad)")
 
-    monkeypatch.setattr(solvers.core.case, "implied_target_rate", unreachable)
+    monkeypatch.setattr(solvers.core.case_data, "implied_target_rate", unreachable)
     text = edit(GOOD_WT, "wT = [0.0, 0.0, 0.0]", "qT_next = [-0.3923, -0.7095, 0.3784, 0.4468]")
     check(load_error(tmp_path, text), "slew.qT_next", "no torque-free motion reaches qT_next")
 
