@@ -145,8 +145,8 @@ def test_the_simulators_hold_no_law_specific_branch():
 
     from solvers.laws import LAW_NAMES
 
-    for rel in ("solvers/simulators/batch.py", "solvers/simulators/loop.py",
-                "solvers/simulators/simulate.py"):
+    simulators = sorted((ROOT / "solvers" / "simulators").glob("*.py"))
+    for rel in (str(path.relative_to(ROOT)) for path in simulators):
         tree = ast.parse((ROOT / rel).read_text())
         for node in ast.walk(tree):
             if isinstance(node, ast.Compare):

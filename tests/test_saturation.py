@@ -18,7 +18,7 @@ from solvers.core.attitude import eigen_angle
 from solvers.core.case import Case
 from solvers.laws import SlewLaw
 from solvers.simulators.batch import simulate_batch
-from solvers.simulators.loop import time_above_zero
+from solvers.simulators.rk4 import time_above_zero
 from solvers.simulators.simulate import simulate
 
 HERE = Path(__file__).resolve()

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
-from .attitude import _cross, quat_multiply, quat_normalize, relative_rotvec
+from .attitude import cross, quat_normalize, relative_rotvec
 
 __all__ = [
     "TargetMotion",
@@ -59,7 +59,7 @@ def angular_acceleration(inertia, inertia_inv, bias, omega, torque):
     """
     omega = np.asarray(omega, dtype=float)
     momentum = _matvec(inertia, omega) + bias
-    return _matvec(inertia_inv, torque - _cross(omega, momentum))  # Eq 53
+    return _matvec(inertia_inv, torque - cross(omega, momentum))  # Eq 53
 
 
 def torque_for(inertia, bias, omega, omega_dot):
@@ -84,16 +84,22 @@ def torque_for(inertia, bias, omega, omega_dot):
     """
     omega = np.asarray(omega, dtype=float)
     # Eqs 53, 59
-    return _matvec(inertia, omega_dot) + _cross(omega, _matvec(inertia, omega) + bias)
+    return _matvec(inertia, omega_dot) + cross(omega, _matvec(inertia, omega) + bias)
 
 
 def quat_derivative(q, omega):
     """``q_dot = 1/2 q (x) [omega, 0]`` (body rate, scalar-last quaternion).
 
+    The Hamilton product with a pure quaternion written out without its products with zero:
+    vector part ``q_w omega + q_v x omega``, scalar part ``-(q_v . omega)`` with the dot
+    product summed left to right (as :func:`~solvers.core.attitude.quat_multiply` and
+    :func:`rigid_body_rhs_1d` sum it), so all three give the same bits. Both simulators and
+    the coasts use this one definition.
+
     Parameters
     ----------
     q : array_like, shape (..., 4)
-        Attitude ``[x, y, z, w]``, inertial to body.
+        Attitude ``[x, y, z, w]``, inertial to body (not normalised here).
     omega : array_like, shape (..., 3)
         Body rate (rad/s, body axes).
 
@@ -102,9 +108,12 @@ def quat_derivative(q, omega):
     ndarray, shape (..., 4)
         ``q_dot`` (1/s).
     """
+    q = np.asarray(q, dtype=float)
     omega = np.asarray(omega, dtype=float)
-    zero = np.zeros(omega.shape[:-1] + (1,))
-    return 0.5 * quat_multiply(q, np.concatenate([omega, zero], axis=-1))
+    q_vec, q_scalar = q[..., :3], q[..., 3:]
+    vector = q_scalar * omega + cross(q_vec, omega)
+    scalar = -np.sum(q_vec * omega, axis=-1, keepdims=True)
+    return 0.5 * np.concatenate([vector, scalar], axis=-1)
 
 
 def rigid_body_rhs_1d(q, omega, torque, inertia, inertia_inv, bias):

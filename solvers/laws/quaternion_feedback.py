@@ -109,19 +109,11 @@ import numbers
 
 import numpy as np
 
-from solvers.core.attitude import quat_conjugate, quat_multiply, quat_normalize
-from solvers.core.dynamics import TargetMotion, torque_for
-from solvers.laws.base import SlewLaw, divergence_reasons
+from ..core.attitude import cross, quat_conjugate, quat_multiply, quat_normalize
+from ..core.dynamics import TargetMotion, torque_for
+from .base import SlewLaw, divergence_reasons
 
 __all__ = ["QuaternionFeedbackLaw", "tracking_command", "error_quaternion", "pd_gains"]
-
-
-_NEXT, _PREV = [1, 2, 0], [2, 0, 1]
-
-
-def _cross(a, b):
-    # a x b on the last axis (np.cross's axis handling dominates on these small arrays)
-    return a[..., _NEXT] * b[..., _PREV] - a[..., _PREV] * b[..., _NEXT]
 
 
 def pd_gains(bandwidth, damping, duration):
@@ -212,7 +204,7 @@ def tracking_command(q, w, q_ref, w_ref, w_dot_ref, sign, k, c, inertia, bias):
         w_ref_b = w_dot_ref_b = np.zeros_like(w)
     else:  # R^T w_ref and R^T w_ref' in one call
         w_ref_b, w_dot_ref_b = _to_body(u[:, None], s[:, None], np.stack([w_ref, w_dot_ref], 1))
-        w_dot_ref_b = w_dot_ref_b - _cross(w, w_ref_b)
+        w_dot_ref_b = w_dot_ref_b - cross(w, w_ref_b)
     w_dot = w_dot_ref_b - k * u - c * (w - w_ref_b)
     return torque_for(inertia, bias, w, w_dot), w_ref_b, w_dot_ref_b  # I w_dot + w x (I w + h)
 
@@ -220,8 +212,8 @@ def tracking_command(q, w, q_ref, w_ref, w_dot_ref, sign, k, c, inertia, bias):
 def _to_body(u, s, v):
     # R(q_e)^T v for q_e = [u, s] (reference -> body): v - 2 s (u x v) + 2 u x (u x v), for
     # the two vectors v[:, 0], v[:, 1]
-    uxv = _cross(u, v)
-    out = v - 2.0 * s * uxv + 2.0 * _cross(u, uxv)
+    uxv = cross(u, v)
+    out = v - 2.0 * s * uxv + 2.0 * cross(u, uxv)
     return out[:, 0], out[:, 1]
 
 
