@@ -5,7 +5,8 @@ A law is written once, on arrays with a leading case axis, against :class:`SlewL
 simulators drive it through the same loop. The contract, what the loop checks and when each
 method is called are in :mod:`solvers.laws.base`; how laws are found (built-in names, entry
 points of the group ``slewbench.laws``, ``module:Class`` and ``file.py:Class`` specs, classes
-from Python) and how their options are validated are in :mod:`solvers.laws.registry`.
+from Python) and how their options are validated are in :mod:`solvers.laws.registry`
+(importing a spec and checking its class: :mod:`solvers.laws.specs`).
 The built-in laws (:data:`BUILTIN_LAWS`): the paper's :mod:`solvers.laws.lagrange`, the
 osculating law :mod:`solvers.laws.osculating` and its attitude-only peer
 :mod:`solvers.laws.osculating_fd`; the field's standard contenders

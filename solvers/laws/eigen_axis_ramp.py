@@ -88,9 +88,9 @@ import numbers
 
 import numpy as np
 
-from solvers.core.attitude import quat_conjugate, quat_multiply, rotvec_from_quat
-from solvers.laws.base import SlewLaw, divergence_reasons
-from solvers.laws.quaternion_feedback import error_quaternion, pd_gains, tracking_command
+from ..core.attitude import quat_conjugate, quat_multiply, rotvec_from_quat
+from .base import SlewLaw, divergence_reasons
+from .quaternion_feedback import error_quaternion, pd_gains, tracking_command
 
 __all__ = ["EigenAxisRampLaw", "ramp_profile", "REST_ANGLE"]
 

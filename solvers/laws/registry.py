@@ -12,7 +12,8 @@ A law is chosen by
 law's registry name (what results, tables and file names call it), where it came from, the
 class and the validated options. Every front end (``run``, ``sweep``, ``sensitivity``,
 ``leaderboard``, :func:`slewbench.run`) resolves its laws once with :func:`resolve_laws` and
-hands the specs on; the simulators construct the law with :meth:`LawSpec.build`.
+hands the specs on; the simulators construct the law with :meth:`LawSpec.build`. How a spec is
+imported and a class checked is :mod:`solvers.laws.specs`.
 
 Registry names
     A built-in's name, an entry point's name; for a spec or a class, the class's ``name``
@@ -39,17 +40,22 @@ the law and what is wrong.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import importlib
 import importlib.util
 import inspect
-import os
 import re
-import sys
 import warnings
 
 from ..core.names import unknown_name_message
 from .base import SlewLaw
+from .specs import (
+    LawOptionError,
+    LawPluginWarning,
+    LawSpecError,
+    checked_law_class,
+    exception_line,
+    import_law_spec,
+)
 
 __all__ = ["LawSpecError", "LawOptionError", "LawSpec", "LawPluginWarning", "get_law", "resolve_law",
            "resolve_laws", "registered_laws", "available_laws", "law_option_defaults",
@@ -71,22 +77,6 @@ LAW_NAMES = tuple(BUILTIN_LAWS)
 DEFAULT_LAWS = ("lagrange", "osculating")
 #: Entry-point group under which installed packages register laws (``name = "pkg.mod:Class"``).
 ENTRY_POINT_GROUP = "slewbench.laws"
-#: Methods a law must implement (the rest have defaults in :class:`SlewLaw`).
-REQUIRED_METHODS = ("update_times", "update", "command")
-
-
-class LawSpecError(ValueError):
-    """A law name, spec or option that does not give a usable law (one line: which, and why)."""
-
-
-class LawOptionError(LawSpecError):
-    """An option that no law of the run takes (a :class:`LawSpecError`)."""
-
-
-class LawPluginWarning(UserWarning):
-    """An installed plug-in that cannot be loaded, skipped because no one asked for it by name."""
-
-
 def installed_entry_points():
     """The installed entry points of :data:`ENTRY_POINT_GROUP`, by name (not loaded).
 
@@ -114,70 +104,6 @@ def available_laws():
     return LAW_NAMES + tuple(sorted(n for n in installed_entry_points() if n not in LAW_NAMES))
 
 
-def _first_line(exc):
-    text = str(exc).splitlines()[0] if str(exc) else ""
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
-def _load_file(spec, path):
-    """Execute ``path`` as a module (again only when its content changed)."""
-    with open(path, "rb") as fh:
-        digest = hashlib.sha256(path.encode() + b"\0" + fh.read()).hexdigest()[:12]
-    mod_name = ("slewbench_plugin_" + re.sub(r"\W", "_", os.path.splitext(
-        os.path.basename(path))[0]) + "_" + digest)
-    module = sys.modules.get(mod_name)
-    if module is None:
-        loader_spec = importlib.util.spec_from_file_location(mod_name, path)
-        module = importlib.util.module_from_spec(loader_spec)
-        sys.modules[mod_name] = module  # dataclasses and pickling look classes up here
-        try:
-            loader_spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[mod_name]
-            raise
-    return module
-
-
-def _import_spec(spec):
-    module_part, _, attr = spec.rpartition(":")
-    if not module_part or not attr:
-        raise LawSpecError(f"law {spec!r}: expected 'module:Class' or 'path/to/file.py:Class'")
-    try:
-        if module_part.endswith(".py") or os.sep in module_part or "/" in module_part:
-            path = os.path.abspath(module_part)
-            if not os.path.isfile(path):
-                raise LawSpecError(f"law {spec!r}: no such file {module_part!r}")
-            module = _load_file(spec, path)
-        else:
-            module = importlib.import_module(module_part)
-    except LawSpecError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - any import failure is the plug-in's, one line
-        raise LawSpecError(f"law {spec!r}: cannot import {module_part!r}: "
-                           f"{_first_line(exc)}") from None
-    try:
-        obj = module
-        for part in attr.split("."):
-            obj = getattr(obj, part)
-    except AttributeError:
-        raise LawSpecError(f"law {spec!r}: {module_part!r} has no attribute {attr!r}") from None
-    return obj
-
-
-def _checked(label, cls):
-    if not (inspect.isclass(cls) and issubclass(cls, SlewLaw)):
-        raise LawSpecError(f"law {label!r}: {cls!r} is not a subclass of solvers.laws.SlewLaw")
-    missing = [m for m in REQUIRED_METHODS
-               if getattr(cls, m, None) is getattr(SlewLaw, m) or not callable(getattr(cls, m))]
-    if missing:
-        raise LawSpecError(f"law {label!r}: {cls.__name__} does not implement "
-                           f"{', '.join(m + '()' for m in missing)} (see solvers.laws)")
-    if not isinstance(cls.prior_samples, int) or cls.prior_samples < 0:
-        raise LawSpecError(f"law {label!r}: prior_samples must be a non-negative int, "
-                           f"got {cls.prior_samples!r}")
-    return cls
-
-
 _ENTRY_POINTS_LOADED: dict = {}
 
 
@@ -187,8 +113,8 @@ def _load_entry_point(name, ep):
             cls = ep.load()
         except Exception as exc:  # noqa: BLE001 - the plug-in's failure, one line
             raise LawSpecError(f"law {name!r}: entry point {ep.value!r} failed to load: "
-                               f"{_first_line(exc)}") from None
-        _ENTRY_POINTS_LOADED[name] = _checked(name, cls)
+                               f"{exception_line(exc)}") from None
+        _ENTRY_POINTS_LOADED[name] = checked_law_class(name, cls)
     return _ENTRY_POINTS_LOADED[name]
 
 
@@ -220,7 +146,7 @@ def get_law(name: str):
         module, _, attr = BUILTIN_LAWS[name].partition(":")
         return getattr(importlib.import_module(module), attr)
     if ":" in name:
-        return _checked(name, _import_spec(name))
+        return checked_law_class(name, import_law_spec(name))
     eps = installed_entry_points()
     if name not in eps:
         raise LawSpecError(unknown_name_message(name, available_laws(), "law"))
@@ -394,7 +320,7 @@ def resolve_law(law, options=None, argument="laws"):
         if isinstance(law, SlewLaw):
             law = type(law)
         label = getattr(law, "__qualname__", repr(law))
-        cls = _checked(label, law)
+        cls = checked_law_class(label, law)
         source = _class_source(cls)
         name = law_file_name(getattr(cls, "name", "") or cls.__name__)
     if not name:
