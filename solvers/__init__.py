@@ -7,8 +7,13 @@
 - :mod:`solvers.optimal_control`: the certified optimum, its transcriptions and analyses
   (CasADi, cvxpy), imported only by the code that needs them.
 
-No module outside :mod:`solvers.optimal_control` imports casadi, cvxpy or matplotlib
-(tests/test_layers.py checks it in a fresh interpreter).
+Who may import whom: core imports nothing else of the tree; laws and optimal_control import
+only core; the simulators import core and laws; the planning laws (:mod:`solvers.planners`,
+where that package exists) import core, laws and optimal_control; nothing here imports
+``benchmark`` or ``slewbench``, and no module imports in a circle. No module outside
+:mod:`solvers.optimal_control` imports casadi, cvxpy or matplotlib. tests/test_layers.py checks
+all of it (the rules from the source of every module, the heavy imports in a fresh
+interpreter).
 """
 
 __version__ = "0.1.0"
