@@ -92,9 +92,10 @@ def quat_derivative(q, omega):
 
     The Hamilton product with a pure quaternion written out without its products with zero:
     vector part ``q_w omega + q_v x omega``, scalar part ``-(q_v . omega)`` with the dot
-    product summed left to right (as :func:`~solvers.core.attitude.quat_multiply` and
-    :func:`rigid_body_rhs_1d` sum it), so all three give the same bits. Both simulators and
-    the coasts use this one definition.
+    product summed left to right, as :func:`~solvers.core.attitude.quat_multiply` and
+    :func:`rigid_body_rhs_1d` sum it, so the three agree bit for bit (up to the sign of a
+    zero). Both simulators integrate this one definition (the torque-free coasts use its
+    single-state twin :func:`rigid_body_rhs_1d`).
 
     Parameters
     ----------
