@@ -152,10 +152,10 @@ def add_parser(subparsers, add_common=None):
 
 
 def main(argv=None) -> int:
-    from . import __doc__ as package_doc
-
     parser = argparse.ArgumentParser(prog="python -m benchmark.perf",
-                                     description=package_doc.split("\n")[0])
+                                     description="Performance benchmark: baseline and "
+                                                 "candidate in one process, their ratio "
+                                                 "printed.")
     _configure(parser)
     args = parser.parse_args(argv)
     try:
