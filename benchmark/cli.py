@@ -79,7 +79,8 @@ def build_parser():
 
 
 _SUBCOMMAND_MODULES = ("benchmark.reproduce", "benchmark.sensitivity", "benchmark.sweep",
-                       "benchmark.leaderboard", "benchmark.perf", "benchmark.robustness")
+                       "benchmark.leaderboard", "benchmark.perf", "benchmark.robustness",
+                       "benchmark.site")
 
 
 def main(argv=None) -> int:
