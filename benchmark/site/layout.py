@@ -31,13 +31,21 @@ def _finite(value):
 
 
 def fmt_pct(value, digits=3) -> str:
-    """A relative value as a signed percentage, e.g. ``+3.00%``; ``-`` when absent."""
+    """A relative value as a signed percentage (``+3.00%``, ``+57.8%``, ``+1594%``,
+    ``+4.3e-12%``); ``-`` when absent."""
     if not _finite(value):
         return "-"
     v = 100.0 * value
-    if abs(v) >= 100:
+    a = abs(v)
+    if v == 0:
+        return "0%"
+    if a >= 100:
         return f"{v:+.0f}%"
-    return f"{v:+.{digits}g}%" if abs(v) >= 1e-3 or v == 0 else f"{v:+.1e}%"
+    if a >= 10:
+        return f"{v:+.1f}%"
+    if a >= 0.01:
+        return f"{v:+.2f}%"
+    return f"{v:+.1e}%"
 
 
 def fmt_sci(value, digits=2) -> str:

@@ -68,9 +68,7 @@ def _render(ctx, study, page_dir, dest_dir, pages, exclude=()):
         text = md.read_text()
         shown.update(re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", text))
         body = to_html(text, link, heading_offset=1)
-        if len(study.markdown) > 1:
-            body = f'<section aria-label="{esc(md.name)}">{body}</section>'
-        parts.append(body)
+        parts.append(f'<section class="prose" aria-label="{esc(md.name)}">{body}</section>')
     for fig in study.figures:
         if fig.name in shown:
             continue
@@ -110,6 +108,7 @@ def paper_pages(ctx):
 
     body = to_html(report.read_text(), paper_link, heading_offset=1)
     body = re.sub(r"^<h2[^>]*>.*?</h2>\n", "", body, count=1)  # the report's title is the page's
+    body = f'<div class="prose">{body}</div>'
     tables = ""
     if others:
         tables = ("<h2>More tables of the reproduction</h2><ul>" + "".join(
@@ -142,6 +141,9 @@ def study_pages(ctx):
             body = "<p>No tables or figures in this directory.</p>"
         body += _downloads(ctx, s, dest)
         title = _title(s)
+        # the first report's own title is the page's <h1>
+        body = re.sub(r'^(<section class="prose"[^>]*>)<h2[^>]*>' + re.escape(esc(title)) +
+                      r"</h2>\n?", r"\1", body, count=1)
         ctx.page(f"studies/{slug(s.slug)}.html", title, body, root="../", active="studies",
                  footer=ctx.footer(extra=[s.provenance] if s.provenance else []))
         rows.append([f'<a href="{slug(s.slug)}.html">{esc(title)}</a>',

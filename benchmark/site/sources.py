@@ -165,7 +165,7 @@ def _add_board(site, path, board):
         info = site.cases.get(name) or CaseInfo(name, entry.get("case_sha256"))
         info.category = entry.get("category")
         info.origin, info.origin_path = "leaderboard", label
-        info.case, info.case_file = case or info.case, str(file) if file else info.case_file
+        info.case, info.case_file = case or info.case, _display(file) if file else info.case_file
         info.reference = rows.get(name)
         info.J_star = entry.get("J_star")
         info.description = case.description if case is not None else info.description
@@ -195,7 +195,7 @@ def _add_run(site, path, summary, kind):
         except Exception:  # noqa: BLE001 - a generated case without a file
             case, file = None, None
         info = CaseInfo(name, entry.get("case_sha256"), origin=kind, origin_path=_display(path))
-        info.case, info.case_file = case, str(file) if file else None
+        info.case, info.case_file = case, _display(file) if file else None
         info.description = entry.get("description")
         info.optimum = entry.get("optimum")
         info.J_star = (info.optimum or {}).get("J")
