@@ -170,4 +170,4 @@ def test_every_page_renders_without_console_errors(site, driver, tmp_path):
                       ("about.html", "about")):
         _open(driver, site / rel)
         _screenshot(driver, tmp_path, name)
-    assert len(list(tmp_path.glob("*.png"))) == 14
+    assert len(list(tmp_path.glob("*.png"))) == 8

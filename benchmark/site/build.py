@@ -126,8 +126,9 @@ def _histories(site, mode, cache_dir, workers, log):
             jobs.append((info.case, [(l, o) for l, o in laws if l in missing], info.simulation,
                          "optimum" in missing))
     if jobs:
-        log(f"re-simulating the time histories of {len(jobs)} case(s) for the case pages "
-            f"(cached in {root}; once per case, law and options)")
+        log(f"re-simulating the time histories of {len(jobs)} case(s) for the case pages: the "
+            f"results keep only metrics (once: cached in {root}; about 30 s of CPU per case "
+            f"of 7 laws and its optimum; --histories stored skips this)")
         started = time.perf_counter()
         H.regenerate(jobs, root, workers=workers, progress=lambda d, n, name: log(
             f"  {d}/{n} {name} ({time.perf_counter() - started:.0f} s)"))

@@ -28,8 +28,9 @@ def ranking_table(groups, costs=None, root="", rank=True, caption=None, matched=
     """Rows of ``ranking``/``by_category`` as a sortable table (law names link to law pages)."""
     if matched is None:
         matched = any((g.get("gap_matched") or {}).get("n") for g in groups)
-    headers = (["rank"] if rank else []) + [first, "completed", "failures", "n/a", "gap median",
-                                            "gap p90", "gap worst"]
+    # the gaps next to the names: on a phone the table scrolls, and they are what is read first
+    headers = (["rank"] if rank else []) + [first, "completed", "gap median", "gap p90",
+                                            "gap worst", "n/a", "failures"]
     if matched:
         headers += ["gap_matched median", "gap_matched worst"]
     headers += ["err_T worst [deg]", "rate err worst [deg/s]"]
@@ -43,10 +44,10 @@ def ranking_table(groups, costs=None, root="", rank=True, caption=None, matched=
                   f"{root}index.html#cat-{slug(law)}")
         row += [cell(f'<a href="{target}">{esc(law)}</a>', raw=True, sort=law),
                 cell(f"{g['completed']}/{g['cases']}", sort=g.get("completion", 0)),
-                cell(str(g.get("failures", 0)), sort=g.get("failures", 0)),
-                cell(str(g.get("not_applicable", 0)), sort=g.get("not_applicable", 0)),
                 _stat(g, "gap", "median", True), _stat(g, "gap", "p90", True),
-                _stat(g, "gap", "worst", True)]
+                _stat(g, "gap", "worst", True),
+                cell(str(g.get("not_applicable", 0)), sort=g.get("not_applicable", 0)),
+                cell(str(g.get("failures", 0)), sort=g.get("failures", 0))]
         if matched:
             row += [_stat(g, "gap_matched", "median", True), _stat(g, "gap_matched", "worst", True)]
         row += [_stat(g, "err_T_deg", "worst", False), _stat(g, "rate_err_T_deg_s", "worst", False)]
