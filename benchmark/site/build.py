@@ -113,7 +113,7 @@ def _histories(site, mode, cache_dir, workers, log):
                 info.histories = {k: {"curves": v, "status": "ok", "J_M": None,
                                       "how": "stored"} for k, v in stored.items()}
                 info.history_note = (f"Time histories as the run stored them "
-                                     f"(<code>{info.run_dir.name}/*.csv</code>).")
+                                     f"({info.run_dir.name}/*.csv).")
                 continue
         if info.case is None:
             info.history_note = ("No time histories: the run kept none and the case file was "
@@ -148,8 +148,8 @@ def _histories(site, mode, cache_dir, workers, log):
                 info.history_note += f" Not available: {', '.join(missing)}."
         else:
             info.history_note = ("No time histories in this build (built with --histories "
-                                 "stored); `slewbench site` without it re-simulates the case "
-                                 "and caches the curves.")
+                                 "stored): slewbench site without it re-simulates the case "
+                                 "once and caches the curves.")
 
 
 def _assets(ctx):
