@@ -356,3 +356,25 @@ def test_the_checker_finds_planted_violations_and_cycles(tmp_path):
     assert len(layer_violations(modules, imports,
                                 exceptions={("solvers.core.bad", "solvers.laws")})) == 5
     assert import_cycles(imports) == [["solvers.laws.ping", "solvers.laws.pong"]]
+
+
+def private_imports(root, packages=PACKAGES):
+    """``from module import _name`` statements of the tree (private names crossing modules).
+
+    Returns a list of ``"file:line imports _name from module"``; dunder names are public."""
+    out = []
+    for package in packages:
+        for path in sorted((Path(root) / package).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+                if isinstance(node, ast.ImportFrom):
+                    out += [f"{path.relative_to(root)}:{node.lineno} imports {a.name} from "
+                            f"{'.' * node.level}{node.module or ''}" for a in node.names
+                            if a.name.startswith("_") and not a.name.startswith("__")]
+    return out
+
+
+def test_no_private_name_is_imported_across_modules(tmp_path):
+    assert private_imports(ROOT) == []
+    _write_tree(tmp_path, {"solvers/__init__.py": "", "solvers/a.py": "_hidden = 1\n",
+                           "solvers/b.py": "def f():\n    from .a import _hidden\n"})
+    assert private_imports(tmp_path) == ["solvers/b.py:2 imports _hidden from .a"]

@@ -213,13 +213,13 @@ def test_the_switching_function_check_can_fail():
 
     case = _rest_to_rest([10.0] * 3, [0, 0, 1], math.radians(100), 2.0)
     opt = MinTimeOptions(signs=(1,), starts=0, refinements=1)
-    col, _ = stage_1._collocate(case, 1, opt)
-    stage, message = stage_2._switch_time_stage(col, opt)
+    col, _ = stage_1.collocate(case, 1, opt)
+    stage, message = stage_2.switch_time_stage(col, opt)
     assert stage is not None, message
-    violation, checked = stage_2._switching_function_violation(col, stage, opt)
+    violation, checked = stage_2.switching_function_violation(col, stage, opt)
     assert violation < 1e-9 and checked > 0
     reversed_stage = dataclasses.replace(stage, lam=-stage.lam)
-    assert stage_2._switching_function_violation(col, reversed_stage, opt)[0] > 1.0
+    assert stage_2.switching_function_violation(col, reversed_stage, opt)[0] > 1.0
 
 
 def test_a_slew_that_starts_at_its_target_takes_no_time():

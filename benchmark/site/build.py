@@ -38,9 +38,9 @@ class Context:
 
     @staticmethod
     def display(path):
-        from .sources import _display
+        from .sources import display_name
 
-        return _display(path)
+        return display_name(path)
 
     def _write(self, rel, data: bytes):
         from .deps import atomic_write_bytes

@@ -19,7 +19,8 @@ import dataclasses
 import json
 from pathlib import Path
 
-__all__ = ["Site", "CaseInfo", "LawInfo", "Study", "load_sources", "default_sources"]
+__all__ = ["Site", "CaseInfo", "LawInfo", "Study", "load_sources", "default_sources",
+           "display_name"]
 
 
 @dataclasses.dataclass
@@ -94,12 +95,13 @@ def _json(path):
 def _prov(kind, path, data):
     data = data or {}
     lib = data.get("library") or {}
-    return {"kind": kind, "path": _display(path), "version": data.get("version"),
+    return {"kind": kind, "path": display_name(path), "version": data.get("version"),
             "git_commit": data.get("git_commit"), "options_sha256": data.get("options_sha256"),
             "reference_sha256": lib.get("reference_sha256")}
 
 
-def _display(path):
+def display_name(path):
+    """``path`` as a page shows it: relative to the working directory when inside it."""
     path = Path(path).resolve()
     try:
         return str(path.relative_to(Path.cwd()))
@@ -140,7 +142,7 @@ def _law(site, spec):
 def _add_board(site, path, board):
     from .deps import library_dir
 
-    label = _display(path)
+    label = display_name(path)
     site.boards.append((path, board))
     site.sources.append(_prov("leaderboard", path, board))
     lib = board.get("library") or {}
@@ -165,7 +167,7 @@ def _add_board(site, path, board):
         info = site.cases.get(name) or CaseInfo(name, entry.get("case_sha256"))
         info.category = entry.get("category")
         info.origin, info.origin_path = "leaderboard", label
-        info.case, info.case_file = case or info.case, _display(file) if file else info.case_file
+        info.case, info.case_file = case or info.case, display_name(file) if file else info.case_file
         info.reference = rows.get(name)
         info.J_star = entry.get("J_star")
         info.description = case.description if case is not None else info.description
@@ -194,8 +196,8 @@ def _add_run(site, path, summary, kind):
                                     [Path(resolve_case(name)).parent])
         except Exception:  # noqa: BLE001 - a generated case without a file
             case, file = None, None
-        info = CaseInfo(name, entry.get("case_sha256"), origin=kind, origin_path=_display(path))
-        info.case, info.case_file = case, _display(file) if file else None
+        info = CaseInfo(name, entry.get("case_sha256"), origin=kind, origin_path=display_name(path))
+        info.case, info.case_file = case, display_name(file) if file else None
         info.description = entry.get("description")
         info.optimum = entry.get("optimum")
         info.J_star = (info.optimum or {}).get("J")
@@ -219,7 +221,7 @@ def _study(path, title=None):
             if isinstance(d, dict) and d.get("version"):
                 prov = _prov("study", path, d)
                 break
-    name = _display(path).replace("/", "-").replace("\\", "-").strip("-.")
+    name = display_name(path).replace("/", "-").replace("\\", "-").strip("-.")
     name = name.removeprefix("results-") or "study"
     return Study(title or path.name, path, name, md, figs, data, prov)
 

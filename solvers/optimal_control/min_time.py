@@ -76,9 +76,9 @@ import numpy as np
 from ..core.attitude import eigen_angle
 from ..core.jsonsafe import json_safe
 from .certify import reintegrate_segments
-from .min_time_collocation import _collocate, _collocation_segments, eigen_axis_time
-from .min_time_switching import (_phase_segments, _structure, _switch_time_stage,
-                                 _switching_function_violation)
+from .min_time_collocation import collocate, collocation_segments, eigen_axis_time
+from .min_time_switching import (phase_segments, switching_structure, switch_time_stage,
+                                 switching_function_violation)
 
 __all__ = ["MinTimeOptions", "MinTimeResult", "solve_min_time", "MIN_TIME_STATUSES",
            "eigen_axis_time"]
@@ -263,7 +263,7 @@ def _structure_dict(phases):
 def _solve_sign(case, sign, opt):
     """Both stages towards ``sign * qT``; a dict with everything needed for the result."""
     q_target = sign * np.asarray(case.qT)
-    col, msg = _collocate(case, sign, opt)
+    col, msg = collocate(case, sign, opt)
     if col is None:
         return {"sign": sign, "status": "failed", "message": msg}
     sc = col.sc
@@ -277,7 +277,7 @@ def _solve_sign(case, sign, opt):
               "collocation_local_optima": col.local_optima}
     stage = None
     if opt.switch_times:
-        stage, stage_msg = _switch_time_stage(col, opt)
+        stage, stage_msg = switch_time_stage(col, opt)
         if stage is None:
             problems.append(stage_msg)
     if stage is not None:
@@ -287,8 +287,8 @@ def _solve_sign(case, sign, opt):
         phases = [(float(a), float(dj * sc.t_c), (uj * sc.bound).tolist())
                   for a, dj, uj in zip(starts, stage.D, stage.u)]
         step_change = abs(stage.S_fine - stage.S) / stage.S
-        resim = reintegrate_segments(case, _phase_segments(stage, sc), q_target)
-        violation, n_checked = _switching_function_violation(col, stage, opt)
+        resim = reintegrate_segments(case, phase_segments(stage, sc), q_target)
+        violation, n_checked = switching_function_violation(col, stage, opt)
         rel = abs(col.T - T_sw) / T_sw
         checks.update({"phases": len(stage.D), "steps_per_phase": stage.steps,
                        "step_doubling_change": step_change,
@@ -320,7 +320,7 @@ def _solve_sign(case, sign, opt):
             return out
         problems += sw_problems
     # the collocation route
-    resim = reintegrate_segments(case, _collocation_segments(col), q_target)
+    resim = reintegrate_segments(case, collocation_segments(col), q_target)
     checks["collocation_resim"] = resim
     col_problems = []
     if not mesh_change <= opt.mesh_rtol:
@@ -333,12 +333,12 @@ def _solve_sign(case, sign, opt):
         col_problems.append(f"re-integrated collocation torque misses the rate by "
                             f"{resim['rate_err_T_deg_s']:.1e} deg/s")
     if "phases" not in out:
-        bounds, controls, _ = _structure(col, opt)
+        bounds, controls, _ = switching_structure(col, opt)
         out["phases"] = [(float(a * col.T), float((b - a) * col.T),
                           (c * sc.bound).tolist()) for a, b, c in
                          zip(bounds[:-1], bounds[1:], controls)]
     out["checks"] = checks
-    out["interior"] = col.interior if col.interior is not None else _structure(col, opt)[2]
+    out["interior"] = col.interior if col.interior is not None else switching_structure(col, opt)[2]
     if not col_problems:
         out.update({"status": "certified", "certification": "collocation-refined",
                     "T": col.T, "message": "refined collocation"

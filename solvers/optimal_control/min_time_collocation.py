@@ -19,7 +19,8 @@ from .transcriptions.base import ACCEPTED_EXITS
 from .transcriptions.free_time import free_time_lgr_nlp, unpack_free_time
 from .transcriptions.lgr import radau_data
 
-__all__ = ["eigen_axis_time", "Collocation"]
+__all__ = ["eigen_axis_time", "Collocation", "collocate", "collocation_segments",
+           "collocation_mesh_times"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -109,7 +110,7 @@ def _time_scale(case, sign):
 # ---------------------------------------------------------------------------------------------
 # Stage 1: free-final-time LGR collocation on a non-uniform mesh
 # ---------------------------------------------------------------------------------------------
-def _mesh_times(h, d):
+def collocation_mesh_times(h, d):
     """Scaled node times (N d + 1) and control times (N d) in [0, 1] of a mesh ``h``."""
     tau, _, _ = radau_data(d)
     starts = np.concatenate([[0.0], np.cumsum(h)[:-1]])
@@ -120,7 +121,7 @@ def _mesh_times(h, d):
 def _eigen_axis_guess(case, sc, sign, h, d):
     """States and controls of a bang-bang eigen-axis slew, duration t_c (S = 1)."""
     axis, angle = _signed_axis_angle(case.q0, sign * np.asarray(case.qT))
-    nodes, ctrl = _mesh_times(h, d)
+    nodes, ctrl = collocation_mesh_times(h, d)
     theta = angle * np.where(nodes < 0.5, 2 * nodes**2, 1 - 2 * (1 - nodes)**2)
     rate = angle * np.where(nodes < 0.5, 4 * nodes, 4 * (1 - nodes))
     half = np.concatenate([axis[None, :] * np.sin(theta / 2)[:, None],
@@ -139,8 +140,8 @@ def _eigen_axis_guess(case, sc, sign, h, d):
 def _resample(prev, h_old, h_new, d):
     """Interpolate a solution (S, nodes, controls) onto a new mesh (linear in time)."""
     S, X, u = prev
-    nodes_old, ctrl_old = _mesh_times(h_old, d)
-    nodes_new, ctrl_new = _mesh_times(h_new, d)
+    nodes_old, ctrl_old = collocation_mesh_times(h_old, d)
+    nodes_new, ctrl_new = collocation_mesh_times(h_new, d)
     Xn = np.column_stack([np.interp(nodes_new, nodes_old, X[i]) for i in range(7)])
     un = np.column_stack([_nearest(ctrl_new, ctrl_old, u[i]) for i in range(3)])
     return np.concatenate([[S], Xn.ravel(), un.ravel()])
@@ -208,7 +209,7 @@ def _best_start(h, d, P, z_eigen, sc, opt):
 
 @dataclasses.dataclass
 class Collocation:
-    """A refined free-time collocation towards one target sign (:func:`_collocate`).
+    """A refined free-time collocation towards one target sign (:func:`collocate`).
 
     Attributes
     ----------
@@ -253,7 +254,7 @@ class Collocation:
     interior: bool | None = None
 
 
-def _collocate(case, sign, opt):
+def collocate(case, sign, opt):
     """Refined collocation towards ``sign * qT``: a :class:`Collocation` (or None) and a
     message."""
     t_c = _time_scale(case, sign)
@@ -288,7 +289,7 @@ def _collocate(case, sign, opt):
                                if math.isfinite(v)})), "ok"
 
 
-def _collocation_segments(col):
+def collocation_segments(col):
     """The collocation torque: per interval the polynomial through its collocation points."""
     sc, h, d, u = col.sc, col.h, col.d, col.u
     tau, _, _ = radau_data(d)

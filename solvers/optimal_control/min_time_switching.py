@@ -15,18 +15,19 @@ import math
 import casadi as ca
 import numpy as np
 
-from .min_time_collocation import _mesh_times
+from .min_time_collocation import collocation_mesh_times
 from .problem import SlewParameters, terminal_conditions
 from .transcriptions.base import ACCEPTED_EXITS
 from .transcriptions.free_time import phase_nlp, rk4_step
 
-__all__ = ["SwitchTimes"]
+__all__ = ["SwitchTimes", "switching_structure", "switch_time_stage", "phase_segments",
+           "switching_function_violation"]
 
 
 # ---------------------------------------------------------------------------------------------
 # Switching structure
 # ---------------------------------------------------------------------------------------------
-def _structure(col, opt):
+def switching_structure(col, opt):
     """Phases of (nearly) constant control read off a collocation solution.
 
     Returns the phase boundaries (scaled times in [0, 1], first 0, last 1), the mean normalised
@@ -34,7 +35,7 @@ def _structure(col, opt):
     away from the jumps some control is strictly inside the bound (a singular or interior arc)
     or varies within its phase (a norm-bounded torque whose direction turns)."""
     h, d, u = col.h, col.d, col.u
-    _, t = _mesh_times(h, d)
+    _, t = collocation_mesh_times(h, d)
     jump = np.max(np.abs(np.diff(u, axis=1)), axis=0) > opt.jump_tol
     # a switch between control points j and j + 1 at the zero crossing of the axis that flips
     # (linear interpolation); for a norm bound (no sign change) at the midpoint
@@ -129,7 +130,7 @@ def _simplify(D, u, kind, S):
 
 @dataclasses.dataclass
 class SwitchTimes:
-    """The solution of the switch-time problem (:func:`_switch_time_stage`).
+    """The solution of the switch-time problem (:func:`switch_time_stage`).
 
     Attributes
     ----------
@@ -159,11 +160,11 @@ class SwitchTimes:
     ipopt_fine: str
 
 
-def _switch_time_stage(col, opt):
+def switch_time_stage(col, opt):
     """Solve the phase problem from a collocation's structure: :class:`SwitchTimes` (or None)
     and a message."""
     sc, P, S = col.sc, col.P, col.S
-    bounds, controls, interior = _structure(col, opt)
+    bounds, controls, interior = switching_structure(col, opt)
     col.interior = interior
     if interior:
         return None, ("the collocation torque is not piecewise constant on the bound (a singular "
@@ -198,7 +199,7 @@ def _switch_time_stage(col, opt):
     return SwitchTimes(D, u, float(np.sum(D)), S_fine, lam, steps, status, status_fine), "ok"
 
 
-def _switching_function_violation(col, stage, opt):
+def switching_function_violation(col, stage, opt):
     """Largest violation of the minimum principle along the phase solution (0 is optimal).
 
     ``sigma_k = d(lam^T g)/dU_k`` is the gradient of the terminal-constraint Lagrangian of the
@@ -236,5 +237,5 @@ def _switching_function_violation(col, stage, opt):
     return float(np.max(viol[interior])), int(np.sum(interior))
 
 
-def _phase_segments(stage, sc):
+def phase_segments(stage, sc):
     return [(dj * sc.t_c, (lambda t, M=uj * sc.bound: M)) for dj, uj in zip(stage.D, stage.u)]
