@@ -64,6 +64,7 @@ _SOLVER_MODULES = (
     "solvers.optimal_control.family",
     "solvers.optimal_control.backend",
     "solvers.optimal_control.problem",
+    "solvers.optimal_control.slew_problem",
     "solvers.optimal_control.model",
     "solvers.optimal_control.transcriptions.base",
     "solvers.optimal_control.transcriptions.lgr",

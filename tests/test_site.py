@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from benchmark.site import build_site
-from benchmark.site.check import check_site
+from benchmark.report.site import build_site
+from benchmark.report.site.check import check_site
 
 ROOT = Path(__file__).resolve().parent.parent
 

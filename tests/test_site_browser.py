@@ -46,7 +46,7 @@ def site(tmp_path_factory):
     if reason:
         pytest.skip(reason)
     from benchmark.cli import main
-    from benchmark.site import build_site
+    from benchmark.report.site import build_site
 
     base = tmp_path_factory.mktemp("browser")
     run = base / "run"

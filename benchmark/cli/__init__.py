@@ -80,7 +80,7 @@ def build_parser():
 
 _SUBCOMMAND_MODULES = ("benchmark.studies.reproduce", "benchmark.studies.sensitivity",
                        "benchmark.sweep", "benchmark.studies.leaderboard", "benchmark.perf",
-                       "benchmark.studies.robustness", "benchmark.site")
+                       "benchmark.studies.robustness", "benchmark.report.site")
 
 
 def main(argv=None) -> int:

@@ -4,9 +4,9 @@ Hermite-Simpson transcriptions (CasADi), the linearised convex programme
 
 One job per module (nothing is imported here, so ``import solvers.optimal_control`` stays light):
 
-- the problem: :mod:`.problem` (scaled parameters, scale, control bound,
-  :class:`~.problem.SlewProblem`) and :mod:`.model` (dynamics, boundary conditions, objective
-  and bound rows as CasADi expressions);
+- the problem: :mod:`.problem` (scaled parameters, scale, control bound),
+  :mod:`.slew_problem` (:class:`~.slew_problem.SlewProblem`) and :mod:`.model` (dynamics,
+  boundary conditions, objective and bound rows as CasADi expressions);
 - the NLPs: :mod:`.transcriptions` (:mod:`~.transcriptions.base`: layout, constraint assembly,
   IPOPT options, accepted exits, one solve; :mod:`~.transcriptions.lgr`,
   :mod:`~.transcriptions.hermite_simpson`, :mod:`~.transcriptions.free_time`) and

@@ -390,7 +390,7 @@ def certify_optimum(problem, options, backend, tr, best_rec, best_x) -> Certific
     Parameters
     ----------
     problem : SlewProblem
-        The slew (:class:`~.problem.SlewProblem`: case, target, scale, control bound).
+        The slew (:class:`~.slew_problem.SlewProblem`: case, target, scale, control bound).
     options : OptimumOptions
         The tolerances.
     backend : BuiltOnce

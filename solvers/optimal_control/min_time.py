@@ -59,7 +59,7 @@ A case without a limit has no minimum time (any time can be bought with torque):
 ``"no_limit"``.
 
 The work is split by stage: :mod:`.min_time_collocation` (the scaled free-time problem,
-:meth:`~.problem.SlewProblem.minimum_time`, and the refined collocation),
+:meth:`~.slew_problem.SlewProblem.minimum_time`, and the refined collocation),
 :mod:`.min_time_switching` (the switching structure, the switch-time problem and the minimum
 principle); the NLPs are :mod:`.transcriptions.free_time` and the re-integration check is that
 of :mod:`.certify` (:func:`~.certify.reintegrate_segments`).

@@ -14,7 +14,8 @@ import math
 import numpy as np
 
 from ..core.attitude import quat_conjugate, quat_multiply
-from .problem import Scale, SlewProblem
+from .problem import Scale
+from .slew_problem import SlewProblem
 from .transcriptions.base import ACCEPTED_EXITS
 from .transcriptions.free_time import free_time_lgr_nlp, unpack_free_time
 from .transcriptions.lgr import radau_data
@@ -43,7 +44,7 @@ class _Scaling:
 
 def _setup(case, t_c, q_target):
     """Scaling and the problem's parameter vector (:class:`problem.SlewParameters`) of the
-    free-time problem towards ``q_target`` (:meth:`~.problem.SlewProblem.minimum_time`)."""
+    free-time problem towards ``q_target`` (:meth:`~.slew_problem.SlewProblem.minimum_time`)."""
     problem = SlewProblem.minimum_time(case, t_c, q_target)
     scale, scaled, limit = problem.scale, problem.bound, case.actuator
     if limit.kind == "box":

@@ -4,7 +4,7 @@ momentum bias, the boundary conditions, the objective and the control-bound rows
 The functions take and return CasADi expressions of any kind (``SX``, ``MX`` or ``DM``) in the
 scaled variables of :mod:`solvers.optimal_control.problem` (which holds the case's data for
 them: :class:`~.problem.SlewParameters`, :class:`~.problem.Scale`,
-:class:`~.problem.ControlBound`, :class:`~.problem.SlewProblem`) so a transcription chooses how
+:class:`~.problem.ControlBound`, :class:`~.slew_problem.SlewProblem`) so a transcription chooses how
 its graph is built. Quaternions ``[x, y, z, w]`` scalar last, inertial to body; Hamilton
 product; body rate and torque in body axes.
 """

@@ -63,7 +63,7 @@ transcription-free lower bound :func:`minimum_time_lower_bound` the search is no
 start converges the minimum time of :func:`solvers.optimal_control.min_time.solve_min_time`
 decides, and the message gives it.
 
-The pieces, one module each: :mod:`.problem` (the problem, :class:`~.problem.SlewProblem`),
+The pieces, one module each: :mod:`.problem` (the problem, :class:`~.slew_problem.SlewProblem`),
 :mod:`.transcriptions` (the NLPs), :mod:`.guesses` (starts), :mod:`.search` (global search and
 saddle escapes), :mod:`.second_order`, :mod:`.certify` (mesh error, re-integration, second
 transcription), :mod:`.feasibility` (bounded feasibility), :mod:`.family` (families of cases),

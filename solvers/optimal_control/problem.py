@@ -83,7 +83,7 @@ __all__ = ["STATE_SIZE", "CONTROL_SIZE", "PARAMETER_LAYOUT", "N_PARAMETERS", "Sl
            "rate_derivative", "state_derivative", "dynamics_residual", "dynamics_function",
            "initial_conditions", "terminal_conditions", "running_cost",
            "norm_bound_constraint", "control_bound_rows", "scaled_parameters",
-           "with_bound_rows", "SlewProblem"]
+           "with_bound_rows"]
 
 
 #: ``(name, shape)`` of each field of the parameter vector, in order. Matrices are stored
@@ -357,127 +357,6 @@ class ControlBound:
         if self.kind == "norm":
             return np.linalg.norm(U, axis=0) / self.norm
         return np.max(np.abs(U) / np.asarray(self.box, dtype=float)[:, None], axis=0)
-
-
-@dataclasses.dataclass(frozen=True)
-class SlewProblem:
-    """One slew as an optimal-control problem, built once from a case: what every consumer
-    (the optimum, its bounded variant, the minimum time, the sensitivities, the receding
-    re-solves) starts from.
-
-    The dynamics, boundary conditions, objective and path constraints are those of this
-    module (:func:`dynamics_function`, :func:`initial_conditions`, :func:`terminal_conditions`,
-    :func:`running_cost`, :func:`control_bound_rows`); a :class:`SlewProblem` holds the case's
-    data for them: the target, the scale of the scaled variables, the scaled control bound,
-    and which problem it is (fixed or free final time, minimum torque or minimum time).
-
-    Attributes
-    ----------
-    case : Case
-        The slew (body, ``q0``, ``w0``, duration, actuator).
-    qT : ndarray, shape (4,)
-        Target attitude ``[x, y, z, w]`` (unit, inertial to body); the reference of a target
-        sign ``+-1``.
-    wT : ndarray, shape (3,)
-        Target body rate (rad/s, body axes).
-    scale : Scale
-        ``I_c`` and the reference time ``T_ref`` (the duration of a fixed-time problem, a
-        guess of the minimum time of a free-time one).
-    bound : ControlBound or None
-        The scaled control bound of ``case.actuator``.
-    objective : str
-        ``"min_torque"`` (``integral M.M dt``) or ``"min_time"``.
-    free_time : bool
-        Whether the final time is a decision variable (``T = s T_ref``).
-    """
-
-    case: Any
-    qT: np.ndarray
-    wT: np.ndarray
-    scale: Scale
-    bound: ControlBound | None
-    objective: str = "min_torque"
-    free_time: bool = False
-
-    @classmethod
-    def from_case(cls, case, terminal=None) -> "SlewProblem":
-        """The fixed-time minimum-torque problem of a case (Eq 52, 53).
-
-        Parameters
-        ----------
-        case : Case
-        terminal : (qT, wT), optional
-            Overrides the case's target (quaternion ``[x, y, z, w]`` inertial to body,
-            normalised here; body rate rad/s), e.g. the state a law actually reached.
-
-        Returns
-        -------
-        SlewProblem
-        """
-        qT, wT = (case.qT, case.wT) if terminal is None else terminal
-        qT = np.asarray(qT, float) / np.linalg.norm(qT)
-        wT = np.asarray(wT, float)
-        scale = Scale.of(case.inertia, case.duration)
-        return cls(case, qT, wT, scale,
-                   ControlBound.from_actuator(getattr(case, "actuator", None), scale))
-
-    @classmethod
-    def minimum_time(cls, case, reference_time, q_target) -> "SlewProblem":
-        """The free-time minimum-time problem of a case under its actuator limit.
-
-        Parameters
-        ----------
-        case : Case
-            With an actuator limit.
-        reference_time : float
-            ``T_ref`` (s), a guess of the minimum time.
-        q_target : array_like, shape (4,)
-            The signed target attitude ``[x, y, z, w]`` (inertial to body), taken as given.
-
-        Returns
-        -------
-        SlewProblem
-        """
-        scale = Scale.of(case.inertia, reference_time)
-        return cls(case, np.asarray(q_target, dtype=float), np.asarray(case.wT, dtype=float),
-                   scale, ControlBound.from_actuator(case.actuator, scale), "min_time", True)
-
-    @property
-    def duration(self) -> float:
-        """The case's duration T (s)."""
-        return self.case.duration
-
-    @property
-    def bound_kind(self) -> str | None:
-        """``None``, ``"box"`` or ``"norm"``: the control-bound variant of the NLPs."""
-        return None if self.bound is None else self.bound.kind
-
-    @property
-    def cost_floor(self) -> float:
-        """The cost floor of relative cost figures (:func:`solvers.core.gap.cost_floor`)."""
-        from ..core.gap import cost_floor
-
-        return cost_floor(self.case.inertia, self.case.duration)
-
-    def parameters(self, sign: int) -> np.ndarray:
-        """The NLP parameters towards the target ``sign * qT`` (:func:`scaled_parameters`).
-
-        Parameters
-        ----------
-        sign : int
-            +1 or -1.
-
-        Returns
-        -------
-        ndarray, shape (N_PARAMETERS,)
-        """
-        c = self.case
-        if self.free_time:
-            params, _ = SlewParameters.scaled(c.inertia, c.momentum_bias, self.scale.time,
-                                              c.q0, c.w0, sign * self.qT, self.wT)
-            return params.vector()
-        return scaled_parameters(c.inertia, c.momentum_bias, self.case.duration, c.q0, c.w0,
-                                 sign * self.qT, self.wT)[0]
 
 
 def with_bound_rows(lbg, ubg, n_base: int, nlp_bound_kind, bound: "ControlBound | None"):

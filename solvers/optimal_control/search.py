@@ -20,7 +20,7 @@ import numpy as np
 from .certify import certify_optimum
 from .feasibility import infeasible_or_failed, minimum_time_lower_bound
 from .guesses import continuous_sign, initial_guesses, trajectory_to_lgr
-from .problem import SlewProblem
+from .slew_problem import SlewProblem
 from .result import OptimumResult
 from .second_order import second_order_check, symmetry_axes, symmetry_generator
 from .transcriptions.base import accepted, rejection

@@ -154,7 +154,7 @@ def _histories(site, mode, cache_dir, workers, log):
 
 def _assets(ctx):
     for name in ("style.css", "site.js"):
-        data = resources.files("benchmark.site").joinpath("static", name).read_bytes()
+        data = resources.files("benchmark.report.site").joinpath("static", name).read_bytes()
         ctx._write(f"assets/{name}", data)
 
 
@@ -175,7 +175,7 @@ def build_site(dirs, out, histories="auto", workers=None, cache_dir=None, log=No
     Parameters
     ----------
     dirs : sequence of path
-        Result directories (:mod:`benchmark.site.sources`); default the committed ``results/``.
+        Result directories (:mod:`benchmark.report.site.sources`); default the committed ``results/``.
     out : path
         The site's directory (replaced atomically; refused if it exists and is not a site).
     histories : ``"auto"`` or ``"stored"``

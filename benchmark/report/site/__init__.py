@@ -11,7 +11,7 @@ script for sorting are files of the site; every page's footer gives the provenan
 
 Case histories: a run's stored CSVs are used as they are; the leaderboard and the paper keep
 only metrics, so their cases are re-simulated once (in parallel) and the curves cached
-(:mod:`benchmark.site.histories`); ``--histories stored`` never simulates.
+(:mod:`benchmark.report.site.histories`); ``--histories stored`` never simulates.
 
 Modules: :mod:`.sources` (what a directory holds), :mod:`.histories`, :mod:`.plots`,
 :mod:`.layout` and :mod:`.mdown` (HTML), :mod:`.pages_board`, :mod:`.pages_cases`,
