@@ -112,7 +112,22 @@ def _time_scale(case, sign):
 # Stage 1: free-final-time LGR collocation on a non-uniform mesh
 # ---------------------------------------------------------------------------------------------
 def collocation_mesh_times(h, d):
-    """Scaled node times (N d + 1) and control times (N d) in [0, 1] of a mesh ``h``."""
+    """Scaled node and control times of a Radau mesh.
+
+    Parameters
+    ----------
+    h : ndarray, shape (N,)
+        Interval lengths, summing to 1.
+    d : int
+        Radau points per interval.
+
+    Returns
+    -------
+    nodes : ndarray, shape (N d + 1,)
+        State-node times in [0, 1].
+    controls : ndarray, shape (N d,)
+        Control-point times in (0, 1].
+    """
     tau, _, _ = radau_data(d)
     starts = np.concatenate([[0.0], np.cumsum(h)[:-1]])
     ctrl = (starts[:, None] + h[:, None] * tau[None, :]).ravel()
@@ -256,8 +271,24 @@ class Collocation:
 
 
 def collocate(case, sign, opt):
-    """Refined collocation towards ``sign * qT``: a :class:`Collocation` (or None) and a
-    message."""
+    """Refined collocation towards ``sign * qT``.
+
+    Parameters
+    ----------
+    case : Case
+        The slew (its actuator bound is the control bound).
+    sign : {1, -1}
+        Which of the target quaternion's two signs to steer to.
+    opt : MinTimeOptions
+        Mesh, degree, refinement rounds and tolerances of the minimum-time search.
+
+    Returns
+    -------
+    col : Collocation or None
+        The refined collocation solution; None when no start converged.
+    message : str
+        ``"ok"``, or why there is no collocation.
+    """
     t_c = _time_scale(case, sign)
     sc, P = _setup(case, t_c, sign * np.asarray(case.qT))
     d = opt.degree
@@ -291,7 +322,18 @@ def collocate(case, sign, opt):
 
 
 def collocation_segments(col):
-    """The collocation torque: per interval the polynomial through its collocation points."""
+    """The collocation torque: per interval the polynomial through its collocation points.
+
+    Parameters
+    ----------
+    col : Collocation
+
+    Returns
+    -------
+    list of (float, callable)
+        Per mesh interval its length (s) and the torque ``M(t)`` (N m, body axes) as a function
+        of the time since the interval's start, for :func:`~.certify.reintegrate_segments`.
+    """
     sc, h, d, u = col.sc, col.h, col.d, col.u
     tau, _, _ = radau_data(d)
     T = col.T

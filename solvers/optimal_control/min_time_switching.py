@@ -30,10 +30,23 @@ __all__ = ["SwitchTimes", "switching_structure", "switch_time_stage", "phase_seg
 def switching_structure(col, opt):
     """Phases of (nearly) constant control read off a collocation solution.
 
-    Returns the phase boundaries (scaled times in [0, 1], first 0, last 1), the mean normalised
-    control of each phase, and whether the control is *not* piecewise constant on the bound:
-    away from the jumps some control is strictly inside the bound (a singular or interior arc)
-    or varies within its phase (a norm-bounded torque whose direction turns)."""
+    Parameters
+    ----------
+    col : Collocation
+    opt : MinTimeOptions
+        ``jump_tol``: the control change between neighbouring points that counts as a switch.
+
+    Returns
+    -------
+    bounds : ndarray
+        Phase boundaries (scaled times in [0, 1], first 0, last 1).
+    controls : ndarray, shape (3, n_phases)
+        The mean normalised control of each phase.
+    interior : bool
+        True when the control is *not* piecewise constant on the bound: away from the jumps
+        some control is strictly inside the bound (a singular or interior arc) or varies within
+        its phase (a norm-bounded torque whose direction turns).
+    """
     h, d, u = col.h, col.d, col.u
     _, t = collocation_mesh_times(h, d)
     jump = np.max(np.abs(np.diff(u, axis=1)), axis=0) > opt.jump_tol
@@ -161,8 +174,21 @@ class SwitchTimes:
 
 
 def switch_time_stage(col, opt):
-    """Solve the phase problem from a collocation's structure: :class:`SwitchTimes` (or None)
-    and a message."""
+    """Solve the phase problem from a collocation's structure.
+
+    Parameters
+    ----------
+    col : Collocation
+    opt : MinTimeOptions
+
+    Returns
+    -------
+    stage : SwitchTimes or None
+        The phase durations and torques; None when the structure does not apply or the phase
+        problem did not converge.
+    message : str
+        Why not, or what the stage did.
+    """
     sc, P, S = col.sc, col.P, col.S
     bounds, controls, interior = switching_structure(col, opt)
     col.interior = interior
@@ -207,7 +233,21 @@ def switching_function_violation(col, stage, opt):
     its bound, no admissible perturbation may decrease the Lagrangian: box, ``u_i sigma_i <= 0``
     per axis; norm, ``u`` anti-parallel to ``sigma``. Returns the largest relative violation
     (box: ``max(u_i sigma_i, 0) / max|sigma|``; norm: ``1 + u.sigma/|sigma|``) over the steps
-    at least one step away from a switch, and the number of steps checked."""
+    at least one step away from a switch, and the number of steps checked.
+
+    Parameters
+    ----------
+    col : Collocation
+    stage : SwitchTimes
+    opt : MinTimeOptions
+
+    Returns
+    -------
+    violation : float
+        The largest relative violation (0 is optimal).
+    checked : int
+        Steps checked.
+    """
     P, sc = col.P, col.sc
     D, u, lam = stage.D, stage.u, stage.lam
     n = stage.steps
@@ -238,4 +278,17 @@ def switching_function_violation(col, stage, opt):
 
 
 def phase_segments(stage, sc):
+    """The phase solution's torque as segments for :func:`~.certify.reintegrate_segments`.
+
+    Parameters
+    ----------
+    stage : SwitchTimes
+    sc : object
+        The minimum-time scaling of the case (its ``t_c`` in s and ``bound`` in N m).
+
+    Returns
+    -------
+    list of (float, callable)
+        Per phase its duration (s) and its constant torque ``M`` (N m, body axes).
+    """
     return [(dj * sc.t_c, (lambda t, M=uj * sc.bound: M)) for dj, uj in zip(stage.D, stage.u)]
