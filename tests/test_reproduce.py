@@ -60,7 +60,7 @@ def _fresh(tmp_path_factory, cases, extra=()):
 
 @pytest.fixture(scope="module")
 def fresh_paper1(tmp_path_factory):
-    return _fresh(tmp_path_factory, ["paper-1"], ["--no-figures", "--no-study"])
+    return _fresh(tmp_path_factory, ["paper-1"], ["--no-pdf", "--no-study"])
 
 
 def test_committed_files_exist():
@@ -70,6 +70,15 @@ def test_committed_files_exist():
         assert (COMMITTED / name).is_file(), name
     tex = (COMMITTED / "table.tex").read_text()
     assert r"\toprule" in tex and r"\bottomrule" in tex
+
+
+def test_a_reproduction_of_one_case_draws_only_its_figures(fresh_paper1):
+    """The figures of the agile cases are left out when they did not run (Fig 7 once raised
+    KeyError 'paper-2' on a reproduction of paper-1 alone)."""
+    drawn = {p.name for p in (fresh_paper1 / "figures").glob("*.png")}
+    assert {"fig04_error_paper1.png", "fig05_error_near_T_paper1.png", "fig06_Jr.png"} <= drawn
+    assert not drawn & {"fig07_error_agile.png", "fig09_rate_error.png",
+                        "fig13_body_z_sphere.png"}
 
 
 def test_committed_paper1_rows_match_fresh_run(fresh_paper1):

@@ -48,6 +48,9 @@ def fig03(outcomes):
 
 
 def _error_figure(outcomes, names, title):
+    names = [n for n in names if n in outcomes]  # a reproduction of some of the cases
+    if not names:
+        return None
     fig, axes = new_figure(1, len(names), size=(6.4 if len(names) == 1 else 10.0, 4.0))
     for ax, cname in zip(axes[0], names):
         outcome = outcomes[cname]
@@ -86,6 +89,9 @@ def _near_end_figure(outcomes, names, title):
     3x the 0.01% threshold, every law and case. Bottom: the torque-free coast after T alone, on
     log-log axes of time since T, drawn from its own dense samples (no cliff from the output
     grid at T, no empty decades below the data)."""
+    names = [n for n in names if n in outcomes]
+    if not names:
+        return None
     fig, axes = new_figure(2, 1, size=(7.0, 6.6))
     lin, log = axes[0, 0], axes[1, 0]
     alt = {"lagrange": "C3", "osculating": "C2", "optimum": "0.45"}
@@ -148,6 +154,8 @@ def fig08(outcomes):
 
 def fig06(outcomes):
     names = [n for n in ("paper-1", "paper-2", "paper-3") if n in outcomes]
+    if not names:
+        return None
     fig, axes = new_figure(1, len(names), size=(4.0 * len(names), 3.8))
     for ax, cname in zip(axes[0], names):
         case = outcomes[cname]["case"]
@@ -171,6 +179,8 @@ def _paper_clock_axis(ax):
 
 
 def _desired_error(outcomes, cname, key, small, title, unit):
+    if cname not in outcomes:
+        return None
     outcome = outcomes[cname]
     sim = outcome["laws"].get("lagrange")
     fig, axes = new_figure(size=(7.0, 4.2))
@@ -225,6 +235,8 @@ def fig10(outcomes):
     the body-frame direction of the rate turns, |d/dt (w/|w|)|; 120 s on the paper's clock
     marked."""
     names = [n for n in (_AGILE, "paper-2") if n in outcomes]
+    if not names:
+        return None
     fig, axes = new_figure(len(names), 1, size=(7.4, 3.4 * len(names)))
     first = None  # (t, error) of the first panel, to say how far the second differs from it
     for ax, cname in zip(axes[:, 0], names):
@@ -285,6 +297,8 @@ def fig12(outcomes):
 def fig13(outcomes):
     """Body Z axis on the unit sphere from two opposite viewpoints; the part of each path on
     the hemisphere facing away from the viewer is drawn faint and dashed."""
+    if _AGILE not in outcomes:
+        return None
     outcome = outcomes[_AGILE]
     fig, axes = new_figure(1, 2, size=(10.5, 5.2), subplot_kw={"projection": "3d"})
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
