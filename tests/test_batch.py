@@ -64,7 +64,10 @@ def test_batch_matches_reference_on_random_and_tilted_biased_cases(mixed_cases, 
         _assert_agree(b, simulate(case, law))
 
 
-@pytest.mark.parametrize("law", LAWS)
+# lagrange in the default suite; the other laws (25 s each against the adaptive reference) and
+# the random and tilted cases below cover them there
+@pytest.mark.parametrize("law", [LAWS[0]] + [pytest.param(law, marks=pytest.mark.slow)
+                                             for law in LAWS[1:]])
 def test_batch_matches_reference_on_paper_cases(paper_cases, law):
     cases = [paper_cases[k] for k in ("paper-1", "paper-2", "paper-3")]
     batched = simulate_batch(cases, law, histories=True)

@@ -331,6 +331,7 @@ def test_the_leaderboard_reports_a_broken_law_as_a_failure(broken, tmp_path, cap
     capsys.readouterr()
 
 
+@pytest.mark.slow  # 26 s: a leaderboard run; the options' recording in run and sweep stays default
 def test_the_leaderboard_records_law_options(broken, tmp_path, capsys):
     case = "lib-analytic-principal-08"
     assert main(["leaderboard", "--laws", f"osculating-fd,{broken}:Tunable", "--only", case,

@@ -7,6 +7,7 @@ from solvers.core.attitude import quat_from_rotvec, relative_rotvec
 from solvers.core.case import Case
 from solvers.laws import get_law
 from solvers.laws.lagrange import LagrangeLaw
+from solvers.simulators.loop import SimulationOptions
 from solvers.simulators.simulate import simulate
 
 I_SPH = 1000.0
@@ -165,8 +166,11 @@ def test_branch_option_principal_readings(paper_cases, monkeypatch):
     def spec(branch):
         return LawSpec("lagrange", "lagrange", {"branch": branch}, LagrangeLaw)
 
+    from solvers.simulators.batch import simulate_batch
+
     slow = paper_cases["paper-1"]
-    runs = [simulate(slow, spec(b)) for b in ("continuous", "principal", "principal-all")]
+    runs = [simulate_batch([slow], spec(b))[0] for b in ("continuous", "principal",
+                                                        "principal-all")]
     assert runs[0].J_M == runs[1].J_M == runs[2].J_M
 
     case = paper_cases["paper-2"]
@@ -179,15 +183,15 @@ def test_branch_option_principal_readings(paper_cases, monkeypatch):
         angles.append(np.linalg.norm(law.target_rotvec))
 
     law.update = recording_update
-    principal = simulate(case, law)
+    principal = simulate(case, law, SimulationOptions(rtol=1e-8, atol=1e-10))
     assert principal.status == "ok"
     assert np.degrees(max(angles)) <= 180.0 + 1e-9
-    continuous = simulate(case, "lagrange")
+    continuous = simulate_batch([case], "lagrange")[0]
     assert principal.J_M > 1.5 * continuous.J_M  # it turns round at the crossing
-    everything = simulate(case, spec("principal-all"))
+    everything = simulate_batch([case], spec("principal-all"))[0]
     monkeypatch.setattr(lagrange_module, "relative_rotvec",
                         lambda q_from, q_to, reference=None: principal_capable(q_from, q_to))
-    naive = simulate(case, "lagrange")
+    naive = simulate_batch([case], "lagrange")[0]
     assert (everything.status, everything.J_M) == (naive.status, naive.J_M)
     with pytest.raises(ValueError, match="branch must be one of 'continuous', 'principal', "
                                          "'principal-all', got 'sideways'"):
