@@ -1,4 +1,4 @@
-"""Atomic result files and provenance (code version, git commit).
+"""Atomic result files and provenance (code version, git commit, library versions).
 
 Every file slewbench writes goes to a temporary file in the target directory and is renamed
 into place (``os.replace`` is atomic on POSIX), so a run killed at any moment leaves either
@@ -8,10 +8,14 @@ the old file or the complete new one, never a half-written one.
 from __future__ import annotations
 
 import csv
+import importlib.metadata
+import importlib.util
 import io
 import json
 import math
 import os
+import platform
+import re
 import subprocess
 import tempfile
 from functools import lru_cache
@@ -23,7 +27,8 @@ from solvers import __version__
 from solvers.core.jsonsafe import json_safe
 
 __all__ = ["REPO_ROOT", "atomic_write_text", "atomic_write_bytes", "write_json", "write_csv",
-           "provenance", "json_safe"]
+           "provenance", "provenance_comments", "png_metadata", "library_versions", "json_safe",
+           "VERSIONED_PACKAGES"]
 
 
 @lru_cache(maxsize=1)
@@ -101,6 +106,73 @@ def _git_commit() -> str:
         return "unknown"
 
 
+#: The packages whose versions every result file records (distribution names).
+VERSIONED_PACKAGES = ("numpy", "scipy", "casadi", "cvxpy", "matplotlib")
+
+
+def _ipopt_version() -> str:
+    """The IPOPT bundled with CasADi, read from its shared library's name (no casadi import)."""
+    spec = importlib.util.find_spec("casadi")
+    if spec is None or not spec.submodule_search_locations:
+        return "not installed"
+    for folder in spec.submodule_search_locations:
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            continue
+        for name in sorted(names):
+            # libipopt.so.3.14.19 (Linux), libipopt.3.14.19.dylib (macOS), ipopt-3.dll has none
+            match = re.fullmatch(r"libipopt[.-](?:so[.])?(\d+[.]\d+[.]\d+)(?:[.]dylib)?", name)
+            if match:
+                return match.group(1)
+    return "unknown"
+
+
+@lru_cache(maxsize=1)
+def library_versions() -> dict:
+    """Python, the platform and the numeric libraries the results depend on.
+
+    Read from the installed distributions' metadata, so that recording them imports nothing
+    heavy (the numeric core stays free of casadi and matplotlib).
+    """
+    versions = {"python": platform.python_version(), "platform": platform.platform()}
+    for name in VERSIONED_PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    versions["ipopt"] = _ipopt_version()
+    return versions
+
+
 def provenance() -> dict:
-    """``{"version", "git_commit"}`` of the code that is running."""
-    return {"version": __version__, "git_commit": _git_commit()}
+    """``{"version", "git_commit", "versions"}`` of the code that is running.
+
+    ``versions`` is :func:`library_versions`: Python, the platform, numpy, scipy, CasADi and
+    its IPOPT, cvxpy and matplotlib.
+    """
+    return {"version": __version__, "git_commit": _git_commit(), "versions": library_versions()}
+
+
+def provenance_comments(prov=None) -> list:
+    """The two provenance lines every CSV and Markdown result starts or ends with.
+
+    ``slewbench <version> git <commit>`` and ``versions: python 3.11.7, numpy 2.4.6, ...``.
+    """
+    prov = prov or provenance()
+    versions = prov.get("versions") or library_versions()
+    return [f"slewbench {prov['version']} git {prov['git_commit']}",
+            "versions: " + ", ".join(f"{k} {v}" for k, v in versions.items())]
+
+
+def png_metadata(prov=None) -> dict:
+    """``metadata=`` for matplotlib's ``savefig`` of a result PNG: the commit and versions.
+
+    Written as PNG text chunks ``slewbench-git`` and ``slewbench-versions`` (JSON), and no
+    ``Software`` chunk (it names matplotlib's version only and is already in the versions), so
+    a figure drawn twice at one commit is the same file byte for byte.
+    """
+    prov = prov or provenance()
+    return {"Software": None, "slewbench-git": prov["git_commit"],
+            "slewbench-versions": json.dumps(prov.get("versions") or library_versions(),
+                                             sort_keys=True)}

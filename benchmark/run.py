@@ -45,7 +45,7 @@ from solvers.simulators.loop import SimulationResult
 from solvers.simulators.simulate import SimulationOptions, simulate
 
 from .errors import exception_text
-from .io import provenance, write_csv, write_json
+from .io import provenance, provenance_comments, write_csv, write_json
 
 __all__ = ["RunOptions", "simulate_or_error", "run_case", "run_cases", "write_run", "case_csv_rows",
            "family_optima", "family_starts"]
@@ -360,7 +360,7 @@ def write_run(outcomes, out_dir, options: RunOptions) -> Path:
     for outcome in outcomes:
         case = outcome["case"]
         written = set()
-        comments = [f"slewbench {prov['version']} git {prov['git_commit']}",
+        comments = [*provenance_comments(prov),
                     f"case {case.name} sha256 {case.sha256}"]
         for name, sim in outcome["laws"].items():
             if sim.status != "ok":

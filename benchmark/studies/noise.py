@@ -41,7 +41,7 @@ from solvers.core.attitude import quat_conjugate, quat_multiply, rotvec_from_qua
 from solvers.core.gap import cost_floor, relative_gap
 
 from ..errors import InputError
-from ..io import atomic_write_text, provenance, write_csv, write_json
+from ..io import atomic_write_text, provenance, provenance_comments, write_csv, write_json
 
 __all__ = ["NOISE_LAWS", "NOISE_METRICS", "summarize", "terminal_deviation", "run_noise_study",
            "exact_matched_J", "write_noise_study", "noise_markdown", "noise_figure",
@@ -276,7 +276,7 @@ def write_noise_study(study, out_dir, figure=True):
     keys = ["noise_arcsec", "law", "draws", "diverged", "matched_failed", "J_opt"] + [
         f"{k}_{s}" for k in NOISE_METRICS for s in PERCENTILES] + ["J_m_first_order_error_max"]
     write_csv(stem.with_suffix(".csv"), keys, [[r.get(k) for k in keys] for r in study["rows"]],
-              [f"slewbench {study['version']} git {study['git_commit']}",
+              [*provenance_comments(study),
                f"base case {study['base_case']} sha256 {study['base_case_sha256']}",
                f"draws {study['draws']} seeds {study['seeds'][0]}..{study['seeds'][1]}",
                f"gap_matched {study['matched_method']}"])
@@ -289,10 +289,10 @@ def write_noise_study(study, out_dir, figure=True):
 def _save_figure(study, path):
     import io
 
-    from ..io import atomic_write_bytes
+    from ..io import atomic_write_bytes, png_metadata
 
     fig, plt = noise_figure(study)
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110)
+    fig.savefig(buffer, format="png", dpi=110, metadata=png_metadata(study))
     plt.close(fig)
     atomic_write_bytes(path, buffer.getvalue())

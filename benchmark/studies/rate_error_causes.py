@@ -460,7 +460,7 @@ def write_causes(cases, out_dir):
         ``verdict``, ``changes``, ``reading`` and the paths written.
     """
     from ..report.figures.common import save_png
-    from ..io import atomic_write_text, provenance, write_csv, write_json
+    from ..io import atomic_write_text, provenance, provenance_comments, write_csv, write_json
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -487,7 +487,7 @@ def write_causes(cases, out_dir):
         atomic_write_text(out / "rate_error_causes.md",
                           causes_markdown(study, verdict, changes, reading)),
         write_csv(out / "rate_error_causes.csv", header, rows,
-                  comments=[f"slewbench {prov['version']} git {prov['git_commit']}",
+                  comments=[*provenance_comments(prov),
                             "Figs 9-10 candidate causes (benchmark.studies.rate_error_causes)"]),
         write_json(out / "rate_error_causes.json",
                    {**prov, "grid": study["grid"], "rows": study["rows"], "verdict": verdict,

@@ -37,9 +37,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import atomic_write_text, json_safe, provenance, write_csv, write_json
+from ..io import (atomic_write_text, json_safe, provenance, provenance_comments, write_csv,
+                  write_json)
 from ..report.tables import format_markdown
-from .claims import VERDICTS, measure_claims
+from .claims import measure_claims
+from .paper_report import causes_claim, convergence_markdown, report_markdown
 
 __all__ = ["reproduce", "add_parser", "PAPER_CASES", "table_csv_rows"]
 
@@ -91,150 +93,6 @@ def _paper_studies(outcomes, convergence, say):
     return out
 
 
-def _convergence_markdown(conv):
-    from .paper import QUANTITIES
-
-    lines = ["Largest difference over [0, T] between the Lagrange and the osculating law "
-             "(osculating reference at the smallest dt; batched simulator).", "",
-             "| case | dt [s] | " + " | ".join(QUANTITIES.values()) + " | J_M lagrange |",
-             "|---|---:|" + "---:|" * (len(QUANTITIES) + 1)]
-    for r in conv["rows"]:
-        if "J_M" not in r:
-            lines.append(f"| {r['case']} | {r['dt']:g} | " + " | ".join("-" for _ in QUANTITIES)
-                         + f" | {r['lagrange_status']} |")
-            continue
-        lines.append(f"| {r['case']} | {r['dt']:g} | "
-                     + " | ".join(f"{r[k]:.3e}" for k in QUANTITIES)
-                     + f" | {r['J_M_lagrange']:.6g} |")
-    lines += ["", "Fitted order (least-squares slope of log difference against log dt):", "",
-              "| case | " + " | ".join(QUANTITIES.values()) + " |",
-              "|---|" + "---:|" * len(QUANTITIES)]
-    for n, o in conv["orders"].items():
-        lines.append(f"| {n} | " + " | ".join("-" if o[k] is None else f"{o[k]:.2f}"
-                                              for k in QUANTITIES) + " |")
-    return "\n".join(lines)
-
-
-def _fmt(v, f="{:.6g}"):
-    return "-" if v is None else f.format(v)
-
-
-def _rate_study_markdown(study, verdict):
-    lines = [f"Case `{study['case']}`, Lagrange law; times on the paper's clock, on which the "
-             "slew starts at 10 s in every reading (in the coast readings the body first coasts "
-             "torque-free from 0 to 10 s and the slew lasts 170 s). Peaks: local maxima of the per-sample-period maximum of "
-             "|w^ - w| after the first 3 s; turns: local maxima of |d/dt (w/|w|)| (body frame).",
-             "", "| reading | J_M | start-up spike [deg/s] at [s] | later peaks [s] | largest "
-             "later peak [deg/s] at [s] | fastest rate-direction turns [s] | turn - peak [s] |",
-             "|---|---:|---:|---|---:|---|---:|"]
-    for r in study["rows"]:
-        if r["status"] != "ok":
-            lines.append(f"| {r['reading']} | {r['status']} | | | | | |")
-            continue
-        lines.append(
-            f"| {r['reading']} | {r['J_M']:.6g} | {r['initial_peak']:.4f} at "
-            f"{r['initial_peak_paper_time']:.1f} | {', '.join(f'{p:g}' for p in r['peaks_paper_time'])}"
-            f" | {r['late_peak']:.3e} at {r['late_peak_paper_time']:.1f} | "
-            f"{', '.join(f'{p:g}' for p in r['turns_paper_time'])} | {r['turn_lag']:+.1f} |")
-    if verdict is not None:
-        lines += ["", f"**Verdict: {verdict['verdict']}.** {verdict['why']}."]
-    return "\n".join(lines)
-
-
-def _findings_markdown(findings, breakdown):
-    lines = ["Lagrange law. `miss at T + dt`: eigen-angle between the body's attitude at T + dt "
-             "(torque-free coast from its state at T) and qT_next; `vs fixed qT`: the same "
-             "attitude against qT (the target not coasting); `target coast`: the angle the "
-             "target itself turns in dt. `max rate error`: largest |w^ - w| over [0, T], "
-             "with its slew time.", "",
-             "| case | miss at T + dt [deg] | vs fixed qT [deg] | target coast [deg] | max rate "
-             "error [deg/s] at [s] | rate error at T [deg/s] |", "|---|---:|---:|---:|---:|---:|"]
-    for n, f in findings.items():
-        if f:
-            lines.append(f"| {n} | {f['miss_T_next_deg']:.4g} | "
-                         f"{f['miss_fixed_qT_at_T_next_deg']:.4g} | {f['target_coast_deg']:.4g} | "
-                         f"{f['max_rate_error_deg_s']:.3e} at {f['max_rate_error_time']:.1f} | "
-                         f"{f['rate_err_T_deg_s']:.3e} |")
-    lines += ["", "Torque of Eq 59 split into the acceleration term I w^' and the gyroscopic "
-              "term w x (I w + h), Lagrange law (L2 = square root of the time integral of the "
-              "squared norm over [0, T]). `paper-1 with case-3 inertia` is the slow slew of "
-              "case 1 on the asymmetric body of case 3.", "",
-              "| case | L2 I w^' [N m s^1/2] | L2 gyroscopic | ratio | peak I w^' [N m] | "
-              "peak gyroscopic [N m] |", "|---|---:|---:|---:|---:|---:|"]
-    for n, b in breakdown.items():
-        lines.append(f"| {n} | {b['accel_L2']:.4g} | {b['gyro_L2']:.3g} | "
-                     f"{b['gyro_over_accel']:.3g} | {b['accel_max']:.4g} | {b['gyro_max']:.3g} |")
-    return "\n".join(lines)
-
-
-def report_markdown(summary, claims, audits, dt_study, opt_sens, figures, studies=None) -> str:
-    from ..report.figures import caption
-    from ..report.paper_notes import render
-
-    studies = studies or {}
-    lines = ["# Reproduction of Tanygin, 'Closed-loop near-optimal slew control using "
-             "interpolation polynomials without angular velocity'", "",
-             f"slewbench {summary['version']}, git {summary['git_commit']}. Generated by "
-             "`slewbench reproduce`; do not edit by hand.", "",
-             "Cases: " + ", ".join(f"`{c['name']}` (sha256 {c['case_sha256'][:12]}, slew "
-                                   f"{c['slew_angle_deg']:.2f} deg)" for c in summary["cases"]),
-             "", "**Clock.** Times are slew times (0 at the slew's first measurement, T = 180 s "
-             "at its end) unless marked *paper clock*: the paper's plots start the slew at "
-             "10 s (\"maneuver start time 10 s\"), so paper clock = slew time + 10 s. "
-             "**Verdicts** use one vocabulary: " + ", ".join(f"*{v}*" for v in VERDICTS)
-             + "; the last column says why when the verdict is not plain.", "",
-             "## Claims of the paper and what we measure", "",
-             "| claim | where | measured | verdict | why |", "|---|---|---|---|---|"]
-    esc = lambda text: str(text).replace("|", "\\|")  # noqa: E731  (Markdown cell)
-    for c in claims:
-        lines.append(f"| {esc(c['claim'])} | {esc(c['source'])} | {esc(c['measured'])} | "
-                     f"**{esc(c['verdict'])}** | {esc(c['note'])} |")
-    lines += ["", "## Results table (J_M in N^2 m^2 s)", "",
-              "`gap = (J_M - J*)/J*`; `gap_matched` is against the optimum to the terminal state "
-              "the law actually reached. A negative `gap` means the law missed the target rate.",
-              "", format_markdown(summary)]
-    if studies.get("rate") is not None:
-        lines += ["## Figs 9-10: the rate-error spikes under every reading of the examples", "",
-                  _rate_study_markdown(studies["rate"], studies.get("rate_verdict")), ""]
-    if studies.get("findings"):
-        lines += ["## Findings the paper does not state", "",
-                  _findings_markdown(studies["findings"], studies.get("torque_breakdown", {})),
-                  "", "Eq 7 (small-angle series of w') is wrong in one term; see the errata "
-                  "below and `tests/test_small_angle_series.py`.", ""]
-    if studies.get("convergence") is not None:
-        lines += ["## Lagrange to osculating as dt -> 0", "",
-                  "Each case re-sampled at dt = " + ", ".join(
-                      f"{d:g}" for d in studies["convergence"]["dt_values"])
-                  + " s keeping (qT, wT) (qT_next recomputed); `dt_convergence.csv` has the "
-                  "rows. The basis Eqs 37-48 tends to the 2-point osculating basis as dt -> 0 "
-                  "(`tests/test_polynomials.py::test_small_sample_period_limit_is_the_"
-                  "osculating_basis`).", "", _convergence_markdown(studies["convergence"]), ""]
-    lines += ["## Analytic sensitivities (Eqs 60-62)", "",
-              "See `sensitivity_lambda.md`; values 1 = constant-acceleration trajectory.", ""]
-    if dt_study is not None:
-        from .sensitivity import study_markdown
-
-        lines += ["## Empirical sensitivity: sample period on paper-1", "",
-                  study_markdown(dt_study)]
-    if opt_sens is not None:
-        lines += ["## Sensitivity of the optimum (envelope theorem, CasADi multipliers)", "",
-                  opt_sens, ""]
-    lines += ["## Errata of the paper", "", "Source: `docs/errata.md` (generated from "
-              # REPORT.md's text, committed under results/paper/: the notes are now
-              # benchmark/report/paper_notes.py (changes with the committed report)
-              "`benchmark/paper_notes.py`).", "", render("errata"), "",
-              "## Equations verified as printed", "", render("verified"), "",
-              "## Interpretation choices", "", "Reasons: `docs/interpretation.md`.", "",
-              render("interpretations"), "",
-              "## Figures", "",
-              "PNG at the resolution given by --dpi; a PDF of each is written beside it (the "
-              "committed results/paper keeps the PNGs only).", ""]
-    for p in figures:
-        if str(p).endswith(".png"):
-            lines += [f"![{Path(p).stem}]({p})", "", caption(Path(p).stem, claims), ""]
-    return "\n".join(lines) + "\n"
-
-
 def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=True,
               optimum_sensitivity=True, figures=True, progress=None):
     """Run everything (see the module docstring); returns the summary dict that was written."""
@@ -270,7 +128,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     srows = sensitivity_table()
     keys = ["lambda", *SENSITIVITY_NAMES]
     write_csv(out_dir / "sensitivity_lambda.csv", keys, [[r[k] for k in keys] for r in srows],
-              [f"slewbench {prov['version']} git {prov['git_commit']}",
+              [*provenance_comments(prov),
                "scaled sensitivities of Eqs 60-62; 1 = constant-acceleration trajectory"])
     md = ["| lambda | S_r(k\\|k) | S_p(k\\|N) | S_r(k\\|N) |", "|---:|---:|---:|---:|"]
     md += [f"| {r['lambda']:.2f} | {r['S_r_kk']:.4f} | {r['S_p_kN']:.4f} | {r['S_r_kN']:.4f} |"
@@ -302,10 +160,10 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
                 "J_M_lagrange", "J_M_osculating"]
         write_csv(out_dir / "dt_convergence.csv", keys, [[r.get(k) for k in keys]
                                                          for r in conv["rows"]],
-                  [f"slewbench {prov['version']} git {prov['git_commit']}",
+                  [*provenance_comments(prov),
                    "largest difference over [0, T] from the osculating law; attitude deg, rate "
                    "deg/s, torque N m, J_M N^2 m^2 s"])
-        atomic_write_text(out_dir / "dt_convergence.md", _convergence_markdown(conv) + "\n")
+        atomic_write_text(out_dir / "dt_convergence.md", convergence_markdown(conv) + "\n")
 
     opt_md = None
     if optimum_sensitivity and options.optimum is not None and "paper-1" in outcomes:
@@ -324,6 +182,16 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
         except ImportError:
             pass
 
+    causes = None
+    if dt_study and all(n in outcomes for n in PAPER_CASES):
+        from .rate_error_causes import write_causes
+
+        say("Figs 9-10: every candidate cause ...")
+        causes = write_causes({n: outcomes[n]["case"] for n in PAPER_CASES}, out_dir)
+        causes["paths"] = [str(Path(p).relative_to(out_dir)) for p in causes["paths"]]
+        summary["rate_error_causes"] = {k: causes[k] for k in ("verdict", "reading", "changes")}
+        studies["causes"] = causes
+
     fig_paths = []
     if figures:
         from ..report.figures import make_figures
@@ -332,7 +200,8 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
         fig_paths = [str(p.relative_to(out_dir)) for p in
                      make_figures(outcomes, out_dir / "figures", dpi=dpi, pdf=pdf,
                                   studies=studies)]
-    claims = measure_claims(outcomes, audits, conv, studies["rate_verdict"],
+    rate_claim = (causes_claim(causes) if causes is not None else studies["rate_verdict"])
+    claims = measure_claims(outcomes, audits, conv, rate_claim,
                             studies["findings"], studies["torque_breakdown"])
     summary["claims"] = claims
     summary["seconds"] = time.perf_counter() - started
@@ -342,7 +211,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
                       + format_latex(summary))
     header, rows = table_csv_rows(summary)
     write_csv(out_dir / "table.csv", header, rows,
-              [f"slewbench {prov['version']} git {prov['git_commit']}",
+              [*provenance_comments(prov),
                "J_M N^2 m^2 s; Jr rad/s; peak torque N m; errors deg and deg/s"])
     atomic_write_text(out_dir / "REPORT.md",
                       report_markdown(summary, claims, audits, study, opt_md, fig_paths, studies))
@@ -350,8 +219,40 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     return summary
 
 
+def _cmd_all_or_check(args):
+    say = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
+    parts = [p.strip() for p in (args.parts or "").split(",") if p.strip()] or None
+    if args.all:
+        from .regenerate import reproduce_all
+
+        record = reproduce_all(parts=parts, allow_dirty=args.allow_dirty, say=say)
+        for p in record["parts"]:
+            print(f"{p['name']:<20} {p['seconds']:8.0f} s  {p['target']}")
+        print(f"{'total':<20} {record['seconds']:8.0f} s  at git {record['git_commit']}")
+        return 0
+    from .check import reproduce_check
+
+    report = reproduce_check(quick=args.quick, parts=parts, say=say)
+    for p in report["parts"]:
+        print(f"{p['name']:<20} {p['compared']:7d} quantities  {p['seconds']:6.0f} s")
+    within = len(report["moved"]) - report["beyond"]
+    print(f"{report['compared']} quantities compared: {report['beyond']} moved beyond "
+          f"tolerance, {within} moved within it")
+    return 1 if report["beyond"] else 0
+
+
 def _cmd(args):
     from ..cli.options import run_options
+
+    if args.quick and not args.check:
+        raise InputError("only with --check", field="--quick")
+    if args.all and args.check:
+        raise InputError("give --all or --check, not both", field="--all")
+    if (args.parts or args.allow_dirty) and not (args.all or args.check):
+        raise InputError("only with --all or --check",
+                         field="--parts" if args.parts else "--allow-dirty")
+    if args.all or args.check:
+        return _cmd_all_or_check(args)
 
     if args.dpi <= 0:
         raise InputError("must be > 0", field="--dpi")
@@ -385,5 +286,20 @@ def add_parser(subparsers, add_common):
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--no-study", action="store_true",
                    help="skip the default dt sensitivity study")
+    p.add_argument("--all", action="store_true",
+                   help="regenerate every committed result under results/ at this commit "
+                        "(refuses a dirty tree); prints the time of each part")
+    p.add_argument("--check", action="store_true",
+                   help="recompute the committed results and compare them with the files: "
+                        "one line per quantity that moved, exit 1 if any moved beyond its "
+                        "tolerance")
+    p.add_argument("--quick", action="store_true",
+                   help="with --check: a subset of every part that runs in minutes")
+    p.add_argument("--parts", default=None, metavar="NAMES",
+                   help="with --all or --check: only these parts (paper, noise, actuator, "
+                        "leaderboard, robustness, leaderboard-robust, perf)")
+    p.add_argument("--allow-dirty", action="store_true",
+                   help="with --all: regenerate from a tree with uncommitted changes (the "
+                        "files then record <commit>-dirty)")
     add_common(p)
     p.set_defaults(func=_cmd)

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import atomic_write_text, provenance, write_csv, write_json
+from ..io import atomic_write_text, provenance, provenance_comments, write_csv, write_json
 from .aggregates import aggregate_markdown, aggregates
 from .executors import LocalExecutor, Task, core_count
 from .parts import (BASE_COLUMNS, FAILED, make_part, options_hash, part_key, part_path,
@@ -187,7 +187,7 @@ def _write_outputs(spec, out, parts, options, opt_hash, prov, executor):
     for index in sorted(parts):
         rows.extend(part_rows(parts[index], parameters, laws))
     columns = list(BASE_COLUMNS[:2]) + parameters + list(BASE_COLUMNS[2:])
-    comments = [f"slewbench {prov['version']} git {prov['git_commit']}",
+    comments = [*provenance_comments(prov),
                 f"sweep {spec.name} spec sha256 {spec.sha256}", f"options sha256 {opt_hash}"]
     write_csv(out / "results.csv", columns, ([row.get(c) for c in columns] for row in rows),
               comments)

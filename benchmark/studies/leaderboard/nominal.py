@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 from ...errors import InputError
+from ...io import provenance_comments
 from ...report.leaderboard_tables import (category_sections, completion_then_gap, grouped_rows,
                                          pct, per_case_table, ranking_table, sci, write_board)
 
@@ -403,7 +404,7 @@ def _write(out, board):
                 + [cost.get("cpu_per_update_s"), cost.get("cpu_setup_s")])
 
     lib = board["library"]
-    comments = [f"slewbench {board['version']} git {board['git_commit']}",
+    comments = [*provenance_comments(board),
                 f"{lib['library']} reference sha256 {lib['reference_sha256']}",
                 f"options sha256 {board['options_sha256']}",
                 "gaps as fractions: (J_M - J*)/J*, over completed runs; completion rule "

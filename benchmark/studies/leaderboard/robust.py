@@ -28,6 +28,7 @@ import sys
 from pathlib import Path
 
 from ...errors import InputError
+from ...io import provenance_comments
 from ...report.leaderboard_tables import (category_sections, completion_then_gap, grouped_rows,
                                          pct, per_case_table, ranking_table, sci, write_board)
 
@@ -294,7 +295,7 @@ def _write(out, board):
                 + [g[m][s] for m in stats for s in ("n", "median", "p90", "p99", "worst")])
 
     u = board["uncertainty"]
-    comments = [f"slewbench {board['version']} git {board['git_commit']}",
+    comments = [*provenance_comments(board),
                 f"uncertainty {u['name']}: {u['label']}; {u['draws']} draws per case, seed "
                 f"{u['seed']}",
                 f"reference sha256 {board['library']['reference_sha256']}",

@@ -156,7 +156,7 @@ def write_robustness(study, out_dir, figure=True):
     """Write robustness.md, .csv, .json, robustness_draws.json and a figure per case
     (atomically); returns the path of robustness.json."""
     from ...report.figures import save_png
-    from ...io import atomic_write_text, json_safe, write_csv, write_json
+    from ...io import atomic_write_text, json_safe, provenance_comments, write_csv, write_json
 
     out = Path(out_dir)
     study["figures"] = {}
@@ -179,7 +179,7 @@ def write_robustness(study, out_dir, figure=True):
             for s in ("n", *STATS):
                 flat[f"{m}_{s}"] = r[m][s]
         table.append([flat.get(c) for c in columns])
-    comments = [f"slewbench {study['version']} git {study['git_commit']}",
+    comments = [*provenance_comments(study),
                 "cases " + ", ".join(f"{c['name']} sha256 {c['sha256']}"
                                      for c in study["cases"]),
                 f"draws {study['draws']} seed {study['seed']}",
