@@ -53,7 +53,8 @@ def test_committed_report_shows_the_same_lists():
 
 
 def _named_tests():
-    for _, _, ref in paper_notes.ERRATA + paper_notes.VERIFIED:
+    refs = paper_notes.citations() + [ref for _, _, ref in paper_notes.VERIFIED]
+    for ref in refs:
         for item in re.findall(r"(tests/\w+\.py)(?:::(\w+))?", ref):
             yield item
 
