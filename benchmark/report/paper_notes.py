@@ -255,7 +255,7 @@ VERIFIED = [
      "tests/test_convex.py::test_rest_to_rest_trajectory_is_the_cubic"),
     ("Eqs 52-53", "minimum-torque problem: the analytic optimum J* = 12 I^2 Phi^2 / T^3",
      "tests/test_optimum.py::test_spherical_rest_to_rest_is_the_eigen_axis_cubic"),
-    ("Eqs 56-59 (57-59 as errata.md corrects them)", "the hybrid law: a near-cubic slew "
+    ("Eqs 56-59 (57-59 in the form errata.md gives)", "the hybrid law: a near-cubic slew "
      "converging as dt shrinks",
      "tests/test_laws.py::test_lagrange_near_cubic_and_converging_as_dt_shrinks"),
     ("Eqs 60-62 (62 read as errata.md says)", "closed-form scaled sensitivities against "
