@@ -131,7 +131,8 @@ ERRATA = [
                       "only on lambda = dt/T_k",
          tests=("tests/test_sensitivity.py::"
                 "test_closed_form_matches_finite_differences_of_fitted_cubic",
-                "tests/test_sensitivity.py::test_scaling_is_by_the_constant_acceleration_reference")),
+                "tests/test_sensitivity.py::"
+                "test_scaling_is_by_the_constant_acceleration_reference")),
     dict(cls="reading", where="Fig 3 text",
          text="'the rotation vector acceleration ... becomes less sensitive to the interpolation "
               "control points as the maneuver progresses'",
@@ -259,7 +260,8 @@ VERIFIED = [
      "converging as dt shrinks",
      "tests/test_laws.py::test_lagrange_near_cubic_and_converging_as_dt_shrinks"),
     ("Eqs 60-62 (62 read as errata.md says)", "closed-form scaled sensitivities against "
-     "finite differences of the fitted cubic", "tests/test_sensitivity.py::test_closed_form_matches_finite_differences_of_fitted_cubic"),
+     "finite differences of the fitted cubic",
+     "tests/test_sensitivity.py::test_closed_form_matches_finite_differences_of_fitted_cubic"),
     ("Eq 64", "Jr of the eigen-axis cubic equals its analytic value 3 Phi / T",
      "tests/test_jr.py::test_jr_of_the_eigen_axis_cubic"),
 ]
