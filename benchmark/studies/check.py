@@ -10,9 +10,9 @@ if any moved beyond its tolerance.
 How files are compared: both JSON trees are flattened to ``path = value`` pairs. Lists of
 records are keyed by their identity fields (case, law, level, value, ...), other lists by
 position, so a quick run's first draws meet the committed file's first draws. Strings are
-compared as text with their numbers compared numerically. Timings, commits, versions, paths, machine descriptions and the global
-search's path to the optimum (iteration counts, which start found it) are not reproducible
-quantities and are skipped (:data:`SKIPPED_KEYS`).
+compared as text with their numbers compared numerically. Timings, commits, versions, paths,
+machine descriptions and the global search's path to the optimum (iteration counts, which
+start found it) are not reproducible quantities and are skipped (:data:`SKIPPED_KEYS`).
 
 Tolerances (:data:`TOLERANCES`, ``|recomputed - committed| <= abs + rel |committed|``), chosen
 for another machine with the pinned versions of ``constraints.txt``, where only floating-point
@@ -139,7 +139,8 @@ class Moved:
 
 
 def _record_key(item):
-    parts = [f"{k}={item[k]}" for k in IDENTITY if k in item and not isinstance(item[k], (dict, list))]
+    parts = [f"{k}={item[k]}" for k in IDENTITY
+             if k in item and not isinstance(item[k], (dict, list))]
     return ",".join(parts) or None
 
 

@@ -184,7 +184,8 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures, studie
                   "Each case re-sampled at dt = " + ", ".join(
                       f"{d:g}" for d in studies["convergence"]["dt_values"])
                   + " s keeping (qT, wT) (qT_next recomputed); `dt_convergence.csv` has the "
-                  "rows. The basis Eqs 37-48 tends to the 2-point osculating basis as dt -> 0 "
+                  "rows. The basis of Eqs 37-48 (Eq 44 corrected) tends to the 2-point "
+                  "osculating basis as dt -> 0 "
                   "(`tests/test_polynomials.py::test_small_sample_period_limit_is_the_"
                   "osculating_basis`).", "", convergence_markdown(studies["convergence"]), ""]
     lines += ["## Analytic sensitivities (Eqs 60-62)", "",
@@ -198,9 +199,7 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures, studie
         lines += ["## Sensitivity of the optimum (envelope theorem, CasADi multipliers)", "",
                   opt_sens, ""]
     lines += ["## Errata of the paper", "", "Source: `docs/errata.md` (generated from "
-              # REPORT.md's text, committed under results/paper/: the notes are now
-              # benchmark/report/paper_notes.py (changes with the committed report)
-              "`benchmark/paper_notes.py`).", "", render("errata"), "",
+              "`benchmark/report/paper_notes.py`).", "", render("errata"), "",
               "## Equations verified as printed", "", render("verified"), "",
               "## Interpretation choices", "", "Reasons: `docs/interpretation.md`.", "",
               render("interpretations"), "",
