@@ -176,10 +176,20 @@ def measure_claims(outcomes, audits, convergence=None, rate_study=None, findings
                                                          - sim2.history["w_dot"], axis=1)))
                 zero2 = (f"; on the spherical case 2 the acceleration error is {a2:.1e} deg/s^2 "
                          "(identically zero up to round-off), so Figs 11-12 are of case 3")
+            # where the maximum is (the start-up transient) and the late peak's own value
+            where = ""
+            if "early" in pa and ("late" not in pa or pa["early"][1] >= pa["late"][1]):
+                where = f" at start-up ({pa['early'][0]:.1f} s slew time)"
+            elif "late" in pa:
+                where = f" at {pa['late'][0]:.1f} s slew time"
+            late = ""
+            if "late" in pa and "early" in pa and pa["early"][1] >= pa["late"][1]:
+                late = (f"; late peak {np.degrees(pa['late'][1]):.2e} deg/s^2 at "
+                        f"{pa['late'][0]:.1f} s slew time")
             add("paper-3: acceleration errors entirely similar behaviour, smaller scale",
                 "Figs 11-12",
-                f"max |w^' - w'| = {amax:.2e} deg/s^2 (late peak at {pa.get('late', (0, 0))[0]:.1f}"
-                f" s slew time) vs max |w^ - w| = {wmax:.2e} deg/s{zero2}",
+                f"max |w^' - w'| = {amax:.2e} deg/s^2{where}{late} vs max |w^ - w| = "
+                f"{wmax:.2e} deg/s{zero2}",
                 "holds" if amax < wmax else "fails",
                 "different units: the comparison is of the plotted numbers, as in the paper")
     if findings:
