@@ -119,3 +119,19 @@ def test_every_figure_has_a_caption_naming_case_clock_and_verdict():
     text = caption("fig10_rate_error_small", claims)
     assert "case: paper-3" in text and "clock:" in text and "**holds partly**" in text
     assert "Illustration" in caption("fig13_body_z_sphere", claims)
+
+
+def test_captions_name_the_paper_figure_and_attach_claims_by_any_part_of_their_source():
+    from benchmark.report.figures import caption
+
+    claims = [{"claim": "Jr close to linear", "source": "Fig 6, Eq 64", "verdict": "holds partly"},
+              {"claim": "reached at T", "source": "Figs 4-5", "verdict": "holds"}]
+    assert caption("fig09_rate_error", []).startswith("*Figure 9 (paper Fig. 9)*: ")
+    six = caption("fig06_Jr", claims)
+    assert six.startswith("*Figure 6 (paper Fig. 6)*") and "**holds partly**" in six
+    assert "Illustration" not in six and "deg/s" in six
+    assert "\"reached at T\"" in caption("fig04_error_paper1", claims)
+    assert "\"reached at T\"" in caption("fig05_error_near_T_paper1", claims)
+    assert "Jr close" not in caption("fig07_error_agile", claims)
+    for name, number in (("fig10b_rate_error_readings", "10b"), ("fig14_dt_convergence", "14")):
+        assert caption(name, []).startswith(f"*Figure {number} (slewbench; no paper counterpart)*")

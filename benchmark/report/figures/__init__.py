@@ -1,4 +1,5 @@
-"""The paper's figures (Figs 3-13) from slewbench runs, with matplotlib's object API.
+"""The paper's figures (Figs 3-13, and slewbench's own Figs 10b and 14) from slewbench runs,
+with matplotlib's object API.
 
 Every figure is a :class:`matplotlib.figure.Figure` drawn on an Agg canvas: no pyplot, no
 ``matplotlib.use``, no global state. :func:`make_figures` writes each one as PNG (and PDF when
@@ -12,7 +13,8 @@ Conventions: attitudes compared by eigen-angle (deg), rates in deg/s, accelerati
 time in s from the start of the slew (the paper's plots start the slew at 10 s; Figs 9-12 show
 that paper clock on a second axis). After T every trajectory coasts torque-free
 (``docs/interpretation.md``); the near-T figures show that coast up to T + dt. :func:`caption`
-gives each figure's caption (case, clock, claim tested, verdict) for REPORT.md. Body axes are drawn in inertial components, ``R(q) e_z`` (q inertial to body).
+gives each figure's caption for REPORT.md ("Figure 9 (paper Fig. 9): what is plotted -- case,
+clock, the claims it tests and their verdicts"). Body axes are drawn in inertial components, ``R(q) e_z`` (q inertial to body).
 
 
 The package's modules: :mod:`~benchmark.report.figures.common` (styles, the Agg figure, the

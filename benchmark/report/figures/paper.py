@@ -22,7 +22,7 @@ def fig03(outcomes):
     T, dt = 180.0, 1.0
     lam = np.geomspace(dt / T, 1.0, 600)
     s = scaled_sensitivities(lam)
-    fig, ax = new_figure(size=(6.8, 4.2))
+    fig, ax = new_figure(size=(6.8, 4.9))
     ax = ax[0, 0]
     ax.semilogx(lam, s["S_r_kk"], label=r"$S_{r,k|k}$ (initial slope, Eq 60)")
     ax.semilogx(lam, s["S_p_kN"], label=r"$S_{p,k|N}$ (displacement, Eq 61)")
@@ -34,7 +34,8 @@ def fig03(outcomes):
     ax.set_xlim(dt / T, 1)
     ax.set_ylim(0, 4.4)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="center left")
+    # below the axes: inside, every corner hides a curve (the small-lambda end most of all)
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=8, ncol=2, loc="outside lower center")
     top = ax.twiny()
     top.set_xscale("log")
     top.set_xlim(ax.get_xlim())
@@ -58,9 +59,10 @@ def _error_figure(outcomes, names, title):
         T = case.duration
         for name, (t, err) in error_with_coast(outcome).items():
             ax.plot(t, err, **STYLE[name])
-        _mark_folds(ax, error_with_coast(outcome).get("lagrange"))
+        folds = _mark_folds(ax, error_with_coast(outcome).get("lagrange"))
         ax.set_xlim(0, T + case.sample_period)
-        ax.set_ylim(0, None)
+        # headroom above 180 deg for the fold labels, clear of every curve
+        ax.set_ylim(0, 200 if folds else None)
         ax.set_ylabel("error eigen-angle to target [deg]")
         ax.set_xlabel("slew time [s]")
         ax.set_title(cname, fontsize=10)
@@ -74,14 +76,16 @@ def _mark_folds(ax, err):
     """Mark where the eigen-angle folds at 180 deg (the remaining rotation passes half a turn:
     the angle to the target is at most 180 deg, so the curve turns back there)."""
     if err is None:
-        return
+        return []
     t, y = err
     i = [j for j in range(1, len(y) - 1) if y[j] > 175 and y[j] >= y[j - 1] and y[j] >= y[j + 1]]
     for n, j in enumerate(i):
         ax.axvline(t[j], color="m", lw=0.7, ls="-.",
                    label="180 deg fold (lagrange)" if n == 0 else None)
-        ax.annotate(f"fold {t[j]:.0f} s", (t[j], y[j]), xytext=(4, -12),
-                    textcoords="offset points", fontsize=7, color="m")
+        # in the band above 180 deg (the axes reach 200 deg): no curve can be there
+        ax.text(t[j], 190, f" fold {t[j]:.0f} s ", fontsize=7, color="m", va="center",
+                ha="right" if t[j] > 0.5 * t[-1] else "left")
+    return i
 
 
 def _near_end_figure(outcomes, names, title):
@@ -110,22 +114,29 @@ def _near_end_figure(outcomes, names, title):
             lin.plot(t[m], err[m], **style)
             after = (t > T) & (err > 0)
             if name == "lagrange" and np.any(after):
+                # the value at T + dt in the legend and as a dot on the curve's end, not as
+                # text beside the curve (it would cross the curves)
+                style["label"] = f"{style['label']}: {err[after][-1]:.3g} deg at T + dt"
                 log.loglog(t[after] - T, err[after], **style)
-                log.annotate(f"{err[after][-1]:.2e} deg at T + dt", (dt, err[after][-1]),
-                             xytext=(-100, -14), textcoords="offset points", fontsize=7)
+                log.plot([t[after][-1] - T], [err[after][-1]], "o", ms=4,
+                         color=style["color"])
     limit = 1e-4 * np.degrees(outcomes[names[0]]["case"].slew_angle)
     for ax in (lin, log):
         ax.axhline(limit, color="r", lw=0.8, ls="--", label="0.01% of slew angle")
         ax.grid(alpha=0.3, which="both")
-    lin.axvline(T, color="0.5", lw=0.6)
-    lin.axvline(T + dt, color="0.5", lw=0.6, ls=":")
-    lin.set_xlim(T - 0.3 * dt, T + dt)
+    # T + dt inside the frame (a margin of 0.06 dt), so that its line can be seen
+    lin.axvline(T, color="0.3", lw=0.8)
+    lin.axvline(T + dt, color="0.3", lw=1.0, ls=":")
+    lin.set_xlim(T - 0.3 * dt, T + 1.06 * dt)
     lin.set_ylim(0, 3 * limit if len(names) == 1 else 40 * limit)
     lin.set_xlabel("slew time [s] (T solid, T + dt dotted)")
     lin.set_ylabel("error to target [deg] (linear zoom)")
-    lin.legend(fontsize=7, ncol=2 if len(names) > 1 else 1, loc="upper center")
-    log.set_xlim(dt / 40, dt)
-    log.set_xlabel("time since T [s] (torque-free coast), log")
+    # between the T and T + dt lines, above the coast: off the curves and the lines
+    lin.legend(fontsize=7, ncol=2 if len(names) > 1 else 1, loc="upper left",
+               bbox_to_anchor=(0.25, 1.0))
+    log.axvline(dt, color="0.3", lw=1.0, ls=":")
+    log.set_xlim(dt / 40, 1.25 * dt)
+    log.set_xlabel("time since T [s] (torque-free coast; dt dotted), log")
     log.set_ylabel("lagrange error to the coasting target [deg], log", fontsize=8)
     log.legend(fontsize=7, loc="lower right")
     fig.suptitle(title, fontsize=11)
@@ -153,6 +164,9 @@ def fig08(outcomes):
 
 
 def fig06(outcomes):
+    """Jr(t) of Eq 64 per case in deg/s (the unit of the claim on Fig 6; the table gives Jr in
+    rad/s), with the chord of the lagrange curve of case 1, the straight line the claim
+    ("slightly curved but close to linear") measures against."""
     names = [n for n in ("paper-1", "paper-2", "paper-3") if n in outcomes]
     if not names:
         return None
@@ -160,14 +174,17 @@ def fig06(outcomes):
     for ax, cname in zip(axes[0], names):
         case = outcomes[cname]["case"]
         for name, (t, q, w, M) in trajectories(outcomes[cname]).items():
-            ax.plot(t, jr_curve(case, t, w, M), **STYLE[name])
+            jr = np.degrees(jr_curve(case, t, w, M))
+            ax.plot(t, jr, **STYLE[name])
+            if cname == "paper-1" and name == "lagrange":
+                ax.plot([t[0], t[-1]], [jr[0], jr[-1]], color="0.55", lw=0.8, ls="--",
+                        label="chord of lagrange (claim: close to linear)")
         ax.set_xlabel("slew time [s]")
-        ax.set_ylabel(r"$J_r(t)=\int_0^t|\dot\omega|d\tau$ [rad/s]")
+        ax.set_ylabel(r"$J_r(t)=\int_0^t|\dot\omega|d\tau$ [deg/s]")
         ax.set_title(cname, fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Fig 6: kinematic performance measure Jr(t) (Eq 64), rad/s as in the table",
-                 fontsize=11)
+    fig.suptitle("Fig 6: kinematic performance measure Jr(t) (Eq 64), deg/s", fontsize=11)
     return fig
 
 
@@ -252,20 +269,22 @@ def fig10(outcomes):
             ax.plot(t, err[:, i], lw=0.8, label=fr"$\hat\omega-\omega$ {axis} (body)")
         late = np.abs(err[t >= 3 * dt])
         lim = 1.15 * float(np.nanmax(late))
-        ax.set_ylim(-2.1 * lim, lim)  # room below the curves for the legend
+        ax.set_ylim(-lim, lim)
         ax.set_xlim(0, outcome["case"].duration)
         ax.axvline(120 - PAPER_START, color="r", lw=0.8, ls="--",
                    label="120 s on the paper clock")
-        ax.set_ylabel("[deg/s] (start-up spike clipped)", fontsize=8)
+        ax.set_ylabel(r"rate error $\hat\omega-\omega$ [deg/s]" "\n(start-up spike clipped)",
+                      fontsize=8)
         ax.grid(alpha=0.3)
         turn = ax.twinx()
         turn.plot(t, np.degrees(direction_rate(t, h["w"])), color="0.35", lw=1.0, ls=":",
                   label=r"$|d/dt\,(\omega/|\omega|)|$ body frame")
         turn.set_ylabel("rate-direction turn [deg/s]", fontsize=8)
         turn.set_ylim(0, None)
-        hs, ls_ = ax.get_legend_handles_labels()
-        h2, l2 = turn.get_legend_handles_labels()
-        ax.legend(hs + h2, ls_ + l2, fontsize=7, ncol=2, loc="lower left")
+        if first is None:  # one legend for both panels, below them: off every curve
+            hs, ls_ = ax.get_legend_handles_labels()
+            h2, l2 = turn.get_legend_handles_labels()
+            fig.legend(hs + h2, ls_ + l2, fontsize=7, ncol=3, loc="outside lower center")
         title = cname
         if first is None:
             first = (t, err)
@@ -351,19 +370,21 @@ def fig10b(outcomes, studies):
         ax.semilogy(t, np.maximum(err, 1e-7), color="C0", lw=0.9, label=r"$|\hat\omega-\omega|$")
         ax.axvline(120, color="r", lw=0.8, ls="--", label="120 s")
         ax.set_ylim(1e-5, 0.3)
-        ax.set_ylabel("[deg/s]", fontsize=8)
+        ax.set_ylabel(r"$|\hat\omega-\omega|$ [deg/s]", fontsize=8)
         ax.grid(alpha=0.3, which="both")
         tw = ax.twinx()
         tw.plot(t, turn, color="0.35", lw=0.9, ls=":", label="rate-direction turn")
-        tw.set_ylim(0, None)
-        tw.set_ylabel("turn [deg/s]", fontsize=8)
+        tw.set_ylim(0, 1.08 * float(np.nanmax(turn)) if np.any(np.isfinite(turn)) else None)
+        tw.set_ylabel("rate-direction\nturn [deg/s]", fontsize=8)
         ax.set_title(label, fontsize=9)
-        hs, ls_ = ax.get_legend_handles_labels()
-        h2, l2 = tw.get_legend_handles_labels()
-        ax.legend(hs + h2, ls_ + l2, fontsize=7, ncol=3, loc="upper right")
+        if ax is axes[0, 0]:  # one legend, below the panels: a legend inside hides a peak
+            hs, ls_ = ax.get_legend_handles_labels()
+            h2, l2 = tw.get_legend_handles_labels()
+            fig.legend(hs + h2, ls_ + l2, fontsize=8, ncol=3, loc="outside lower center")
     axes[-1, 0].set_xlim(0, 190)
     axes[-1, 0].set_xlabel("paper clock [s]")
-    fig.suptitle(f"Figs 9-10 check: {study['case']} rate error under each reading", fontsize=10)
+    fig.suptitle(f"Fig 10b (slewbench; Figs 9-10 check): {study['case']} rate error under each "
+                 "reading of the examples", fontsize=10)
     return fig
 
 
@@ -389,7 +410,8 @@ def fig14(outcomes, studies):
         ax.set_ylabel(f"max difference, {label}")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    fig.suptitle("Lagrange law vs osculating law as dt -> 0 (largest difference over [0, T])",
+    fig.suptitle("Fig 14 (slewbench): Lagrange law vs osculating law as dt -> 0 (largest "
+                 "difference over [0, T])",
                  fontsize=10)
     return fig
 
@@ -416,42 +438,122 @@ STUDY_FIGURES = {
 }
 
 
-#: per figure: (case, clock, claim sources it tests as they appear in the claims table)
+def _entry(number, paper, what, case, clock, sources=()):
+    return dict(number=number, paper=paper, what=what, case=case, clock=clock,
+                sources=tuple(sources))
+
+
+#: per figure file: its number, the paper figure it reproduces (None: slewbench's own), what it
+#: plots, the case, the clock, and the claim sources it tests (a claim whose source names one
+#: of them, e.g. "Fig 6, Eq 64" for "Fig 6", is tested by it)
 CAPTIONS = {
-    "fig03_sensitivity": ("analytic, Eqs 60-62", "lambda = dt/T_k on a log axis; top axis: slew "
-                          "time of measurement k for T = 180 s, dt = 1 s", ("Fig 3",)),
-    "fig04_error_paper1": ("paper-1", "slew time", ("Fig 4",)),
-    "fig05_error_near_T_paper1": ("paper-1", "slew time; torque-free coast after T", ("Fig 5",)),
-    "fig06_Jr": ("paper-1, paper-2, paper-3", "slew time", ("Fig 6",)),
-    "fig07_error_agile": ("paper-2, paper-3", "slew time; magenta lines mark the 180 deg folds "
-                          "of the eigen-angle", ("Fig 7",)),
-    "fig08_error_near_T_agile": ("paper-2 and paper-3 overlaid", "slew time; coast after T",
-                                 ("Fig 8",)),
-    "fig09_rate_error": ("paper-3", "slew time (paper clock on top); inset: the start-up "
-                         "transient", ("Figs 9-10",)),
-    "fig10_rate_error_small": ("paper-3 and paper-2", "slew time (paper clock on top); red line "
-                               "at 120 s paper clock", ("Figs 9-10",)),
-    "fig10b_rate_error_readings": ("paper-3 under each reading of the examples", "paper clock",
-                                   ("Figs 9-10",)),
-    "fig11_accel_error": ("paper-3", "slew time (paper clock on top); inset: the start-up "
-                          "transient", ("Figs 11-12",)),
-    "fig12_accel_error_small": ("paper-3", "slew time (paper clock on top)", ("Figs 11-12",)),
-    "fig13_body_z_sphere": ("paper-3", "whole slew, start and end marked", ()),
-    "fig14_dt_convergence": ("paper-1, paper-2, paper-3", "dt = 2 ... 0.05 s",
-                             ("Eqs 37-48 limit",)),
+    "fig03_sensitivity": _entry(
+        "3", "3", "the scaled sensitivities of the rotation-vector acceleration to the control "
+        "points, S_r(k|k) (initial slope, Eq 60), S_p(k|N) (displacement, Eq 61) and S_r(k|N) "
+        "(final slope, Eq 62), against lambda = dt/T_k; 1 is a constant-acceleration "
+        "trajectory, 4 the paper's bound", "analytic, Eqs 60-62 (no run)",
+        "lambda = dt/T_k on a log axis; top axis: slew time of measurement k for T = 180 s, "
+        "dt = 1 s", ("Fig 3",)),
+    "fig04_error_paper1": _entry(
+        "4", "4", "the eigen-angle between the attitude and the target attitude over the slew "
+        "for the lagrange and osculating laws and the optimum (after T: to the target's own "
+        "torque-free coast)", "paper-1", "slew time, 0 to T + dt", ("Fig 4", "Figs 4-5")),
+    "fig05_error_near_T_paper1": _entry(
+        "5", "5", "the error near T: top, a linear zoom on [T - 0.3 dt, T + dt] against the "
+        "0.01%-of-slew-angle threshold (red dashed); bottom, the lagrange law's error during "
+        "the torque-free coast after T on log-log axes, its value at T + dt in the legend",
+        "paper-1", "slew time; T solid, T + dt dotted; torque-free coast after T",
+        ("Fig 5", "Figs 4-5")),
+    "fig06_Jr": _entry(
+        "6", "6", "the kinematic performance measure Jr(t), the integral of |dw/dt| (Eq 64), "
+        "in deg/s (the table gives Jr(T) in rad/s) for each law and the optimum, with the "
+        "chord of case 1's lagrange curve, the straight line the claim is measured against",
+        "paper-1, paper-2, paper-3 (one panel each)", "slew time", ("Fig 6",)),
+    "fig07_error_agile": _entry(
+        "7", "7", "the eigen-angle to the target over the slew of the agile cases for each law "
+        "and the optimum; magenta lines mark where the lagrange curve folds at 180 deg (the "
+        "remaining rotation passes half a turn)", "paper-2, paper-3 (one panel each)",
+        "slew time, 0 to T + dt", ("Fig 7",)),
+    "fig08_error_near_T_agile": _entry(
+        "8", "8", "the error near T of both agile cases: top, a linear zoom against the "
+        "0.01%-of-slew-angle threshold; bottom, the lagrange coasts after T on log-log axes, "
+        "their values at T + dt in the legend", "paper-2 and paper-3 overlaid",
+        "slew time; T solid, T + dt dotted; torque-free coast after T", ("Fig 8",)),
+    "fig09_rate_error": _entry(
+        "9", "9", "the desired minus actual body rate w^ - w of the lagrange law (body x, y, z "
+        "components, deg/s) over the whole slew; inset: the start-up transient",
+        "paper-3 (the paper does not name the case)", "slew time (paper clock on top)",
+        ("Figs 9-10",)),
+    "fig10_rate_error_small": _entry(
+        "10", "10", "w^ - w of the lagrange law at small scale (start-up spike clipped) with "
+        "the turn rate of the body-frame rate direction |d/dt (w/|w|)| (dotted, right axis), "
+        "the paper's explanation of the spikes; red line at 120 s on the paper clock",
+        "paper-3 (top) and paper-2 (bottom)", "slew time (paper clock on top)",
+        ("Figs 9-10",)),
+    "fig10b_rate_error_readings": _entry(
+        "10b", None, "|w^ - w| of the lagrange law (log scale) with the rate-direction turn "
+        "rate under each reading of the paper's examples (slew start at 10 s or a 10 s coast "
+        "first; w0 in body or inertial axes), to see which reading gives the paper's spike "
+        "near 120 s", "paper-3 under each reading of the examples", "paper clock",
+        ("Figs 9-10",)),
+    "fig11_accel_error": _entry(
+        "11", "11", "the desired minus actual body acceleration w^' - w' of the lagrange law "
+        "(body x, y, z components, deg/s^2) over the whole slew; inset: the start-up "
+        "transient", "paper-3 (on the spherical case 2 it is zero)",
+        "slew time (paper clock on top)", ("Figs 11-12",)),
+    "fig12_accel_error_small": _entry(
+        "12", "12", "w^' - w' of the lagrange law at small scale (the y axis fitted to the "
+        "values after the first 3 sample periods)", "paper-3", "slew time (paper clock on top)",
+        ("Figs 11-12",)),
+    "fig13_body_z_sphere": _entry(
+        "13", "13", "the path of the body Z axis on the unit sphere (inertial components) for "
+        "each law and the optimum from two opposite viewpoints, the far hemisphere faint and "
+        "dashed; start (q0) and end (qT) marked", "paper-3", "whole slew"),
+    "fig14_dt_convergence": _entry(
+        "14", None, "the largest difference over [0, T] between the lagrange and osculating "
+        "laws (attitude, rate, torque, J_M) against the sample period dt, log-log, with the "
+        "fitted order per case and a slope-1 reference", "paper-1, paper-2, paper-3",
+        "dt = 2 ... 0.05 s", ("Eqs 37-48 limit",)),
 }
 
 
+def _tests(source, sources):
+    """Whether a claim of ``source`` ("Fig 6, Eq 64") is tested by a figure of ``sources``."""
+    return bool({part.strip() for part in source.split(",")} & set(sources))
+
+
 def caption(name, claims):
-    """REPORT.md caption of figure ``name``: case, clock, the claims it tests and their verdicts."""
-    case, clock, sources = CAPTIONS.get(name, ("-", "-", ()))
-    tested = [c for c in claims if c["source"] in sources]
-    text = f"*{name}* -- case: {case}; clock: {clock}."
+    """REPORT.md caption of figure ``name``: its number and the paper figure it reproduces,
+    what it plots, case, clock, the claims it tests and their verdicts.
+
+    Parameters
+    ----------
+    name : str
+        File name of the figure without extension (a key of :data:`CAPTIONS`).
+    claims : list of dict
+        The claims of :func:`benchmark.studies.claims.measure_claims` (``claim``, ``source``,
+        ``verdict``).
+
+    Returns
+    -------
+    str
+        ``"*Figure 9 (paper Fig. 9)*: <what> -- case: ...; clock: .... Tests: ..."``; a
+        figure of slewbench's own is ``"Figure 10b (slewbench; no paper counterpart)"``.
+    """
+    entry = CAPTIONS.get(name)
+    if entry is None:
+        return f"*{name}* -- case: -; clock: -. Illustration."
+    label = (f"Figure {entry['number']} (paper Fig. {entry['paper']})" if entry["paper"]
+             else f"Figure {entry['number']} (slewbench; no paper counterpart)")
+    tested = [c for c in claims if _tests(c["source"], entry["sources"])]
+    text = f"*{label}*: {entry['what']} -- case: {entry['case']}; clock: {entry['clock']}."
     if tested:
         text += " Tests: " + "; ".join(f"\"{c['claim']}\" -- **{c['verdict']}**"
                                        for c in tested) + "."
-    else:
+    elif entry["paper"]:
         text += " Illustration (the paper states no quantitative claim for it)."
+    else:
+        text += " Illustration."
     return text
 
 
