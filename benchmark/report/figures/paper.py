@@ -233,7 +233,7 @@ def _desired_error(outcomes, cname, key, small, title, unit):
     _paper_clock_axis(ax)
     ax.set_ylabel(unit)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, ncol=3, loc="lower left" if not small else "upper left")
+    ax.legend(fontsize=8, ncol=3, loc="lower left" if not small else "lower right")
     ax.set_title(f"{title} ({cname}, lagrange law{', small scale' if small else ''})",
                  fontsize=10)
     return fig
