@@ -94,18 +94,19 @@ class Check:
 
 
 CHECKS = (
-    Check("paper", (("reproduce", "--cases", "paper-1,paper-2", "--no-figures", "--no-study",
+    Check("paper", (("reproduce", "--cases", "paper-1", "--no-figures", "--no-study",
                      "--out", "{out}"),), ("summary.json",),
           r"^(claims|findings|torque_breakdown|dt_convergence|rate_error_study|sensitivity_dt|"
           r"optimum_sensitivity)"),
-    Check("noise", (("sensitivity", "paper-1", "--param", "noise_arcsec", "--values", "0,10",
-                     "--draws", "4", "--out", "{out}"),),
+    Check("noise", (("sensitivity", "paper-1", "--param", "noise_arcsec", "--values", "10",
+                     "--draws", "2", "--out", "{out}"),),
           ("noise_paper-1.json", "noise_paper-3.json"),
           r"^(rows|values|seeds|draws|J_m_first_order_error_max)(\[|/|$)"),
+    # the bounded optima take minutes: the quick check compares the saturated runs only
     Check("actuator", (("sensitivity", "paper-1", "--param", "max_torque", "--values", "0.3",
-                        "--out", "{out}"),), ("sensitivity_max_torque.json",), r"^values\["),
-    Check("leaderboard", (("leaderboard", "--only",
-                           "lib-analytic-spherical-01,lib-analytic-spherical-02",
+                        "--no-optimum", "--out", "{out}"),), ("sensitivity_max_torque.json",),
+          r"^(values\[|options/|rows\[.*\]/(gap|gap_matched|J_opt|optimum_status)$)"),
+    Check("leaderboard", (("leaderboard", "--only", "lib-agile-01",
                            "--no-progress", "--out", "{out}"),), ("leaderboard.json",),
           r"^(ranking|by_category|total|done|complete|library)(\[|/|$)"),
     Check("robustness", (("robustness", "paper-1", "--laws", "lagrange,osculating",

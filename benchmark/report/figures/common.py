@@ -127,6 +127,8 @@ def jr_curve(case, t, w, M):
 def save_png(fig, path, dpi=110):
     """Write a figure as PNG at ``path`` (rendered in memory, written atomically).
 
+    The PNG records the commit and library versions (:func:`benchmark.io.png_metadata`).
+
     Parameters
     ----------
     fig : matplotlib.figure.Figure
@@ -139,8 +141,8 @@ def save_png(fig, path, dpi=110):
     """
     import io
 
-    from ...io import atomic_write_bytes
+    from ...io import atomic_write_bytes, png_metadata
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=dpi, metadata=png_metadata())
     return atomic_write_bytes(Path(path), buf.getvalue())

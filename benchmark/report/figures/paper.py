@@ -562,11 +562,12 @@ def make_figures(outcomes, out_dir, dpi=110, pdf=True, studies=None):
 
     Each file is rendered in memory and written with :func:`benchmark.io.atomic_write_bytes`
     (temporary file + rename, permissions from the umask). PNG and PDF metadata carry no
-    timestamps or versions, so unchanged figures are byte-identical between runs.
+    timestamps, so unchanged figures are byte-identical between runs at one commit; a PNG
+    records the commit and library versions (:func:`benchmark.io.png_metadata`).
     """
     import io
 
-    from ...io import atomic_write_bytes
+    from ...io import atomic_write_bytes, png_metadata
 
     out_dir = Path(out_dir)
     paths = []
@@ -577,7 +578,7 @@ def make_figures(outcomes, out_dir, dpi=110, pdf=True, studies=None):
         if fig is None:
             continue
         for ext in (("png", "pdf") if pdf else ("png",)):
-            meta = {"Software": None} if ext == "png" else {"Creator": None, "Producer": None,
+            meta = png_metadata() if ext == "png" else {"Creator": None, "Producer": None,
                                                              "CreationDate": None}
             buf = io.BytesIO()
             fig.savefig(buf, format=ext, dpi=dpi, metadata=meta)

@@ -229,8 +229,9 @@ def write_torque_limit_figure(study, path, dpi=110):
     """
     import io
 
-    from ...io import atomic_write_bytes
+    from ...io import atomic_write_bytes, png_metadata
 
     buf = io.BytesIO()
-    torque_limit_figure(study).savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    torque_limit_figure(study).savefig(buf, format="png", dpi=dpi,
+                                       metadata=png_metadata(study))
     return atomic_write_bytes(Path(path), buf.getvalue())
