@@ -59,7 +59,9 @@ SKIPPED_KEYS = re.compile(
     r"t_wall|time_s|max_rel_diff_J_M|max_abs_diff_err_T_deg|message|library|"
     # the global search's path (which start found the optimum, iteration counts): diagnostics
     # of how IPOPT got there, not results; the optimum found, its status and certificate are
-    r"iterations|starts|also_from|guess|local_optima)$")
+    r"iterations|starts|also_from|guess|local_optima|"
+    # where the code lives (a law's class path, and the hash of options that name it)
+    r"class|options_sha256)$")
 
 #: Fields that identify a record in a list of records, in the order they are joined.
 IDENTITY = ("case", "name", "group", "law", "level", "param", "value", "noise_arcsec", "dt",
@@ -115,7 +117,7 @@ CHECKS = (
           ("robustness_draws.json", "robustness.json", "paper-3-wT/robustness_draws.json",
            "paper-3-wT/robustness.json", "planners/robustness_draws.json",
            "planners/robustness.json"),
-          r"^(rows|levels|draws|statistics|complete)(\[|/|$)"),
+          r"^(rows|levels|draws|noise_seeds|statistics|complete)(\[|/|$)"),
     Check("leaderboard-robust", (("leaderboard", "--uncertainty", "standard", "--only",
                                   "lib-analytic-spherical-01", "--laws", "lagrange,osculating",
                                   "--no-progress", "--out", "{out}"),),
