@@ -27,7 +27,7 @@ from solvers import __version__
 from solvers.core.jsonsafe import json_safe
 
 __all__ = ["REPO_ROOT", "atomic_write_text", "atomic_write_bytes", "write_json", "write_csv",
-           "provenance", "provenance_comments", "png_metadata", "library_versions", "json_safe",
+           "provenance", "provenance_comments", "png_metadata", "repo_relative", "library_versions", "json_safe",
            "VERSIONED_PACKAGES"]
 
 
@@ -176,3 +176,15 @@ def png_metadata(prov=None) -> dict:
     return {"Software": None, "slewbench-git": prov["git_commit"],
             "slewbench-versions": json.dumps(prov.get("versions") or library_versions(),
                                              sort_keys=True)}
+
+
+def repo_relative(path) -> str:
+    """``path`` relative to the repository root when it lies inside it, else absolute.
+
+    Result files name inputs this way, so that they do not record the checkout's location.
+    """
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)

@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 from ...errors import InputError
-from ...io import provenance_comments
+from ...io import provenance_comments, repo_relative
 from ...report.leaderboard_tables import (category_sections, completion_then_gap, grouped_rows,
                                          pct, per_case_table, ranking_table, sci, write_board)
 
@@ -100,7 +100,7 @@ def run_leaderboard(entries, laws, out_dir, *, executor=None, progress=None,
     board["figure"] = "leaderboard.png"
     board["computed_by"] = _part_versions(out / "sweep" / "parts", entries,
                                           summary["options_sha256"])
-    board = {**provenance(), "library": {**spec.source, "directory": str(library_dir),
+    board = {**provenance(), "library": {**spec.source, "directory": repo_relative(library_dir),
                                          "reference_code_versions": sorted(
                                              {e.row["code_version"] for e in entries})},
              "laws": [{"law": s.name, "class": s.class_path, "source": s.source,

@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from ...errors import InputError
-from ...io import provenance_comments
+from ...io import provenance_comments, repo_relative
 from ...report.leaderboard_tables import (category_sections, completion_then_gap, grouped_rows,
                                          pct, per_case_table, ranking_table, sci, write_board)
 
@@ -114,7 +114,7 @@ def run_robust_leaderboard(entries, laws, out_dir, *, uncertainty=None, draws=No
     library_dir = Path(library_dir or entries[0].path.parent)
     table = library_dir / "reference.csv"
     board = {**provenance(),
-             "library": {"library": LIBRARY_NAME, "directory": str(library_dir),
+             "library": {"library": LIBRARY_NAME, "directory": repo_relative(library_dir),
                          "reference": str(table),
                          "reference_sha256": hashlib.sha256(table.read_bytes()).hexdigest(),
                          "cases": [e.case.name for e in entries]},
