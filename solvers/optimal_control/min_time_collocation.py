@@ -1,6 +1,6 @@
 """Stage 1 of the minimum time (:mod:`solvers.optimal_control.min_time`): the scaled
 free-time problem, its reference time and eigen-axis guess, and the refined free-time LGR
-collocation (:func:`~.transcriptions.free_time.free_time_lgr_nlp`) on a non-uniform mesh.
+collocation (:func:`~.transcriptions.free_time.get_free_time_lgr`) on a non-uniform mesh.
 
 Quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rates and torques in body
 axes; SI units (s, rad/s, N m).
@@ -17,7 +17,7 @@ from ..core.attitude import quat_conjugate, quat_multiply
 from .problem import Scale
 from .slew_problem import SlewProblem
 from .transcriptions.base import ACCEPTED_EXITS
-from .transcriptions.free_time import free_time_lgr_nlp, unpack_free_time
+from .transcriptions.free_time import get_free_time_lgr, unpack_free_time
 from .transcriptions.lgr import radau_data
 
 __all__ = ["eigen_axis_time", "Collocation", "collocate", "collocation_segments",
@@ -171,16 +171,10 @@ def _nearest(x_new, x_old, values):
 
 
 def _solve_collocation(h, d, P, z0, sc, opt):
-    N = len(h)
-    solver, lbx, ubx, lbg, ubg = free_time_lgr_nlp(N, d, sc.kind, opt.ipopt_tol, opt.max_iter)
-    try:
-        sol = solver(x0=z0, p=np.concatenate([P, sc.u_scale, h]), lbx=lbx, ubx=ubx, lbg=lbg,
-                     ubg=ubg)
-    except RuntimeError as exc:  # an evaluation error of the NLP is a result
-        return None, f"exception: {exc}"
-    status = str(solver.stats().get("return_status"))
-    z = np.array(sol["x"]).ravel()
-    return (z if status in ACCEPTED_EXITS else None), status
+    tr = get_free_time_lgr(len(h), d, sc.kind, opt.ipopt_tol, opt.max_iter)
+    r = tr.solve(z0, np.concatenate([P, sc.u_scale, h]))  # an evaluation error is a result
+    status = r["status"]
+    return (r["x"] if status in ACCEPTED_EXITS else None), status
 
 
 def _refine(h, u, d, jump_tol, split):

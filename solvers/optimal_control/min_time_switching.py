@@ -1,6 +1,6 @@
 """Stage 2 of the minimum time (:mod:`solvers.optimal_control.min_time`): the switching
 structure read off the collocation, the switch-time problem
-(:func:`~.transcriptions.free_time.phase_nlp`) and the minimum-principle check of its
+(:func:`~.transcriptions.free_time.get_phase`) and the minimum-principle check of its
 solution.
 
 Quaternions ``[x, y, z, w]`` scalar last, inertial to body; body rates and torques in body
@@ -18,7 +18,7 @@ import numpy as np
 from .min_time_collocation import collocation_mesh_times
 from .problem import SlewParameters, terminal_conditions
 from .transcriptions.base import ACCEPTED_EXITS
-from .transcriptions.free_time import phase_nlp, rk4_step
+from .transcriptions.free_time import get_phase, rk4_step
 
 __all__ = ["SwitchTimes", "switching_structure", "switch_time_stage", "phase_segments",
            "switching_function_violation"]
@@ -99,25 +99,22 @@ def _solve_phases(P, durations, controls, sc, n_steps, opt):
     if unknowns < 6:
         return None, (f"{n} phases give {unknowns} unknowns for 6 terminal conditions: this "
                       "structure cannot reach the target"), None
-    solver, lbx, ubx, lbg, ubg = phase_nlp(n, n_steps, kind, opt.ipopt_tol, opt.max_iter)
+    tr = get_phase(n, n_steps, kind, opt.ipopt_tol, opt.max_iter)
     controls = np.asarray(controls, float)
     p = np.concatenate([P, sc.u_scale])
     if kind == "norm":
-        z0 = np.concatenate([durations, controls.ravel()])
+        z0 = tr.pack(np.empty((7, 0)), controls.T, durations)
     else:
-        z0 = np.asarray(durations, float)
+        z0 = tr.pack(np.empty((7, 0)), np.empty((3, 0)), durations)
         p = np.concatenate([p, controls.ravel()])
-    try:
-        sol = solver(x0=z0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    except RuntimeError as exc:
-        return None, f"exception: {exc}", None
-    status = str(solver.stats().get("return_status"))
-    z = np.array(sol["x"]).ravel()
-    D = z[:n]
-    ok = status in ACCEPTED_EXITS
-    status = f"IPOPT {status}"
-    u = _snap(np.reshape(z[n:], (n, 3)), kind) if kind == "norm" else controls
-    return (D, u) if ok else None, status, np.array(sol["lam_g"]).ravel()
+    r = tr.solve(z0, p, multipliers=True)
+    if r["x"] is None:
+        return None, r["status"], None
+    D, _, v = tr.split(r["x"])
+    ok = r["status"] in ACCEPTED_EXITS
+    status = f"IPOPT {r['status']}"
+    u = _snap(np.ascontiguousarray(v.T), kind) if kind == "norm" else controls
+    return (D, u) if ok else None, status, r["lam_g"]
 
 
 def _snap(u, kind):

@@ -18,7 +18,10 @@ its state nodes and the controls at its control nodes. This module owns, once fo
   (:data:`FEASIBILITY_TOL`, :func:`constraint_violation`) and one solve (:func:`solve_nlp`,
   :func:`accepted`, :func:`rejection`).
 
-A subclass adds only its defects and its quadrature (:mod:`.lgr`, :mod:`.hermite_simpson`).
+A subclass adds only its defects and its quadrature (:mod:`.lgr`, :mod:`.hermite_simpson`,
+and the free-final-time NLPs of the minimum time, :mod:`.free_time`, whose decision vector
+starts with :attr:`Transcription.n_leading` time variables and which bound the variables,
+:meth:`Transcription.variable_bounds`).
 """
 
 from __future__ import annotations
@@ -111,9 +114,11 @@ def assemble_constraints(S_first, defects, S_last, prm, bound_rows=None):
     Parameters
     ----------
     S_first, S_last : casadi.SX or casadi.MX, shape (7, 1)
-        The state at ``tau = 0`` and at ``tau = 1``.
-    defects : casadi.SX or casadi.MX, column
-        The transcription's dynamics defects, one column (zero at a solution).
+        The state at ``tau = 0`` and at ``tau = 1``. ``S_first`` None: no initial-condition
+        rows (a transcription that starts its integration from the initial state, such as
+        the switch-time problem of :mod:`.free_time`).
+    defects : casadi.SX or casadi.MX, column, or None
+        The transcription's dynamics defects, one column (zero at a solution); None for none.
     prm : SlewParameters
         The symbolic slew parameters (:meth:`solvers.optimal_control.problem.SlewParameters.from_vector`).
     bound_rows : casadi.SX or casadi.MX, column, optional
@@ -123,7 +128,7 @@ def assemble_constraints(S_first, defects, S_last, prm, bound_rows=None):
     -------
     g : casadi.SX or casadi.MX
         Initial conditions (7), ``defects``, terminal conditions (3 + 3), the sign row, then
-        ``bound_rows``.
+        ``bound_rows`` (the initial conditions and the defects only when given).
     lbg, ubg : ndarray
         Zero bounds for the equalities, ``[0, inf)`` for the sign row and ``(-inf, inf)`` for
         the bound rows (the case's limits are filled in per solve,
@@ -132,7 +137,8 @@ def assemble_constraints(S_first, defects, S_last, prm, bound_rows=None):
         Rows before the bound rows.
     """
     terminal, sign = terminal_conditions(S_last, prm)
-    parts = [initial_conditions(S_first, prm), defects, terminal, sign]
+    parts = [part for part in (None if S_first is None else initial_conditions(S_first, prm),
+                               defects) if part is not None] + [terminal, sign]
     n_base = sum(part.shape[0] for part in parts)
     if bound_rows is not None:
         parts.append(bound_rows)
@@ -151,7 +157,17 @@ class Transcription:
     parameters of :func:`solvers.optimal_control.problem.scaled_parameters`, ``lbg``, ``ubg``),
     ``lbg``, ``ubg`` (from :func:`assemble_constraints`), ``bound_kind`` (None, ``"box"``,
     ``"norm"``) and the node counts :attr:`n_state_nodes`, :attr:`n_controls`.
+
+    The decision vector is ``[lead, vec(S), vec(U)]``: :attr:`n_leading` leading variables
+    (none for a fixed-time transcription; the free time of :mod:`.free_time`), the states,
+    the controls. A transcription with free time also bounds its variables
+    (:meth:`variable_bounds`) and may override :meth:`constraint_bounds`.
     """
+
+    @property
+    def n_leading(self) -> int:
+        """Leading decision variables before the states (0: fixed final time)."""
+        return 0
 
     @property
     def n_state_nodes(self) -> int:  # pragma: no cover - every subclass defines it
@@ -165,8 +181,8 @@ class Transcription:
 
     @property
     def n_decision(self) -> int:
-        """Length of the decision vector, ``7 n_state_nodes + 3 n_controls``."""
-        return STATE_SIZE * self.n_state_nodes + CONTROL_SIZE * self.n_controls
+        """Length of the decision vector, ``n_leading + 7 n_state_nodes + 3 n_controls``."""
+        return self.n_leading + STATE_SIZE * self.n_state_nodes + CONTROL_SIZE * self.n_controls
 
     @property
     def n_base_constraints(self) -> int:
@@ -176,7 +192,7 @@ class Transcription:
         return STATE_SIZE * self.n_state_nodes + STATE_SIZE
 
     @staticmethod
-    def pack(S, U) -> np.ndarray:
+    def pack(S, U, leading=None) -> np.ndarray:
         """Decision vector from states and controls (the inverse of :meth:`unpack`); the
         layout is the same for every transcription, so this needs no built NLP.
 
@@ -187,17 +203,45 @@ class Transcription:
             ``W = T omega`` (rad, body axes) at the state nodes.
         U : array_like, shape (3, n_controls)
             Scaled torque ``U = M T^2 / I_c`` (body axes) at the control nodes.
+        leading : array_like, shape (n_leading,), optional
+            The leading variables of a free-time transcription (:attr:`n_leading`).
 
         Returns
         -------
         ndarray, shape (n_decision,)
-            ``S`` then ``U``, each flattened column-major.
+            ``leading`` (when given), ``S`` then ``U``, each flattened column-major.
         """
-        return np.concatenate([np.asarray(S, float).ravel(order="F"),
-                               np.asarray(U, float).ravel(order="F")])
+        parts = [np.asarray(S, float).ravel(order="F"), np.asarray(U, float).ravel(order="F")]
+        if leading is not None:
+            parts.insert(0, np.atleast_1d(np.asarray(leading, float)))
+        return np.concatenate(parts)
+
+    def split(self, x):
+        """Leading variables, states and controls of a decision vector.
+
+        The returned arrays may share memory with ``x``.
+
+        Parameters
+        ----------
+        x : array_like, shape (n_decision,)
+            Decision vector (scaled variables).
+
+        Returns
+        -------
+        lead : ndarray, shape (n_leading,)
+        S : ndarray, shape (7, n_state_nodes)
+        U : ndarray, shape (3, n_controls)
+        """
+        x = np.asarray(x, dtype=float).ravel()
+        n0 = self.n_leading
+        ns = n0 + STATE_SIZE * self.n_state_nodes
+        S = x[n0:ns].reshape((STATE_SIZE, self.n_state_nodes), order="F")
+        U = x[ns:].reshape((CONTROL_SIZE, self.n_controls), order="F")
+        return x[:n0], S, U
 
     def unpack(self, x):
-        """States and controls of a decision vector (the inverse of :meth:`pack`).
+        """States and controls of a decision vector (the inverse of :meth:`pack`; the leading
+        variables of a free-time transcription are left out, :meth:`split`).
 
         The returned arrays may share memory with ``x``.
 
@@ -211,11 +255,18 @@ class Transcription:
         S : ndarray, shape (7, n_state_nodes)
         U : ndarray, shape (3, n_controls)
         """
-        x = np.asarray(x, dtype=float).ravel()
-        ns = STATE_SIZE * self.n_state_nodes
-        S = x[:ns].reshape((STATE_SIZE, self.n_state_nodes), order="F")
-        U = x[ns:].reshape((CONTROL_SIZE, self.n_controls), order="F")
+        _, S, U = self.split(x)
         return S, U
+
+    def variable_bounds(self):
+        """``(lbx, ubx)`` of the decision variables, or ``(None, None)`` for none (the
+        fixed-time transcriptions bound their controls by constraint rows).
+
+        Returns
+        -------
+        lbx, ubx : ndarray or None
+        """
+        return None, None
 
     def constraint_bounds(self, bound: ControlBound | None):
         """``(lbg, ubg)`` of this NLP for a case's control bound.
@@ -233,7 +284,7 @@ class Transcription:
         return with_bound_rows(self.lbg, self.ubg, self.n_base_constraints, self.bound_kind,
                                bound)
 
-    def solve(self, x0, p, bound: ControlBound | None = None) -> dict:
+    def solve(self, x0, p, bound: ControlBound | None = None, multipliers: bool = False) -> dict:
         """One IPOPT solve of this NLP for a case (:func:`solve_nlp`).
 
         Parameters
@@ -244,6 +295,8 @@ class Transcription:
             The case's scaled parameters.
         bound : ControlBound or None, optional
             The case's scaled control bound.
+        multipliers : bool, optional
+            Also return the constraint multipliers ``lam_g``.
 
         Returns
         -------
@@ -251,7 +304,8 @@ class Transcription:
             As :func:`solve_nlp`.
         """
         lbg, ubg = self.constraint_bounds(bound)
-        return solve_nlp(self.solver, x0, p, lbg, ubg)
+        lbx, ubx = self.variable_bounds()
+        return solve_nlp(self.solver, x0, p, lbg, ubg, lbx, ubx, multipliers)
 
 
 def constraint_violation(g, lbg, ubg) -> float:
@@ -322,7 +376,7 @@ def rejection(r) -> str:
     return f"IPOPT exit {status}"
 
 
-def solve_nlp(solver, x0, p, lbg, ubg) -> dict:
+def solve_nlp(solver, x0, p, lbg, ubg, lbx=None, ubx=None, multipliers=False) -> dict:
     """Run an IPOPT ``nlpsol``; solver and evaluation errors are results, not exceptions.
 
     Parameters
@@ -331,17 +385,23 @@ def solve_nlp(solver, x0, p, lbg, ubg) -> dict:
         The built NLP.
     x0, p, lbg, ubg : ndarray
         Start, parameters and constraint bounds.
+    lbx, ubx : ndarray, optional
+        Bounds of the decision variables (passed only when given).
+    multipliers : bool, optional
+        Also return the constraint multipliers ``lam_g``.
 
     Returns
     -------
     dict
         ``x`` (ndarray or None), ``f`` (scaled cost), ``status`` (the IPOPT exit or
         ``"exception: ..."``), ``success`` (:func:`accepted`), ``iterations``, ``seconds``
-        (wall time) and ``g_viol`` (:func:`constraint_violation`).
+        (wall time) and ``g_viol`` (:func:`constraint_violation`); with ``multipliers``
+        also ``lam_g`` (ndarray, None after an exception).
     """
     t0 = time.perf_counter()
+    bounds = {} if lbx is None else {"lbx": lbx, "ubx": ubx}
     try:
-        sol = solver(x0=x0, p=p, lbg=lbg, ubg=ubg)
+        sol = solver(x0=x0, p=p, lbg=lbg, ubg=ubg, **bounds)
         stats = solver.stats()
         x = np.array(sol["x"]).ravel()
         g = np.array(sol["g"]).ravel()
@@ -350,8 +410,12 @@ def solve_nlp(solver, x0, p, lbg, ubg) -> dict:
         out = dict(x=x, f=float(sol["f"]), status=status,
                    iterations=int(stats.get("iter_count", -1)), g_viol=viol)
         out["success"] = accepted(out)
+        if multipliers:
+            out["lam_g"] = np.array(sol["lam_g"]).ravel()
     except Exception as exc:  # IPOPT / CasADi evaluation errors are results
         out = dict(x=None, f=float("nan"), status=f"exception: {exc}", success=False,
                    iterations=-1, g_viol=float("nan"))
+        if multipliers:
+            out["lam_g"] = None
     out["seconds"] = time.perf_counter() - t0
     return out

@@ -6,39 +6,139 @@ model, boundary conditions, control bounds, scaled variables with the reference 
 objective ``s``; the controls are normalised by the bound (``u = M / b`` per axis for a box,
 ``u = M / m`` for a norm bound), the scaled torque is ``U = u_scale * u``.
 
-* :func:`free_time_lgr_nlp`: LGR collocation on a non-uniform mesh, decision vector
-  ``[s, vec(X), vec(u)]`` (:func:`unpack_free_time`); constraints assembled by
-  :func:`.base.assemble_constraints`;
-* :func:`phase_nlp`: the switch-time problem, phase durations (and torque directions)
-  integrated by Runge-Kutta steps (:func:`rk4_step`).
+Both are :class:`~.base.Transcription` subclasses with leading time variables
+(:class:`FreeTimeTranscription`): the base's layout ``[lead, vec(S), vec(U)]``, pack / split,
+constraint assembly (:func:`.base.assemble_constraints`), IPOPT options and one solve
+(:meth:`~.base.Transcription.solve`, :func:`.base.solve_nlp`), with bounds on the variables:
 
-IPOPT options from :func:`.base.ipopt_options`; quaternions ``[x, y, z, w]`` scalar last,
-inertial to body; body axes.
+* :class:`FreeTimeLGRTranscription` (:func:`get_free_time_lgr`): LGR collocation on a
+  non-uniform mesh, decision vector ``[s, vec(X), vec(u)]``;
+* :class:`PhaseTranscription` (:func:`get_phase`): the switch-time problem, decision vector
+  the phase durations (and, for a norm bound, the torque directions as the controls, no
+  states), each phase integrated by Runge-Kutta steps (:func:`rk4_step`) from the initial
+  state (so no initial-condition rows and no defects).
+
+Quaternions ``[x, y, z, w]`` scalar last, inertial to body; body axes.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import casadi as ca
 import numpy as np
 
-from ..problem import (N_PARAMETERS, SlewParameters, control_bound_rows, dynamics_function,
-                       terminal_conditions)
-from .base import assemble_constraints, ipopt_options
+from ..problem import (N_PARAMETERS, SlewParameters, control_bound_rows, dynamics_function)
+from .base import Transcription, assemble_constraints, ipopt_options
 from .lgr import radau_data
 
-__all__ = ["free_time_lgr_nlp", "unpack_free_time", "rk4_step", "phase_nlp"]
+__all__ = ["FreeTimeTranscription", "FreeTimeLGRTranscription", "PhaseTranscription",
+           "get_free_time_lgr", "unpack_free_time", "rk4_step", "get_phase"]
+
+
+class FreeTimeTranscription(Transcription):
+    """A transcription with free final time: leading time variables and variable bounds.
+
+    A subclass (a dataclass) gives, besides the fields of :class:`~.base.Transcription`,
+    ``lbx`` and ``ubx`` (the bounds of the decision variables) and :attr:`n_leading`. Its
+    constraint bounds (``lbg``, ``ubg``) are complete when built: the controls are normalised
+    by the case's bound, so no per-case rows are filled in.
+    """
+
+    bound_kind = None
+
+    def variable_bounds(self):
+        """``(lbx, ubx)``: the bounds of the decision variables, as built.
+
+        Returns
+        -------
+        lbx, ubx : ndarray
+        """
+        return self.lbx, self.ubx
+
+    def constraint_bounds(self, bound=None):
+        """``(lbg, ubg)``, as built (the normalised control bound is in them already).
+
+        Parameters
+        ----------
+        bound : None
+            Unused: the bound is in the normalisation ``u_scale`` (an NLP parameter).
+
+        Returns
+        -------
+        lbg, ubg : ndarray
+        """
+        return self.lbg, self.ubg
+
+
+@dataclasses.dataclass
+class FreeTimeLGRTranscription(FreeTimeTranscription):
+    """The free-final-time LGR NLP of ``N`` intervals of ``d`` Radau points.
+
+    Decision vector ``[s, vec(X), vec(u)]``: the time-scale multiplier ``s = T / t_c``
+    (``s >= 1e-3``), the scaled states ``X`` (7, N d + 1) and the normalised controls ``u``
+    (3, N d), ``|u_i| <= 1`` (box: variable bounds; norm: ``u.u <= 1`` constraint rows). NLP
+    parameters: the slew parameters of :mod:`~solvers.optimal_control.problem`, ``u_scale``
+    (3) and the interval lengths ``h`` (N, summing to 1). Built by :func:`get_free_time_lgr`.
+
+    Attributes
+    ----------
+    N, d : int
+        Mesh intervals and Radau points per interval.
+    kind : str
+        The bound kind, ``"box"`` or ``"norm"``.
+    solver : casadi.Function or None
+        The IPOPT ``nlpsol`` (objective ``s``); None for a layout only.
+    lbx, ubx, lbg, ubg : ndarray
+        Variable and constraint bounds.
+    """
+
+    N: int
+    d: int
+    kind: str
+    solver: ca.Function | None = None
+    lbx: np.ndarray | None = None
+    ubx: np.ndarray | None = None
+    lbg: np.ndarray | None = None
+    ubg: np.ndarray | None = None
+
+    @property
+    def n_leading(self) -> int:
+        """One leading variable, ``s = T / t_c``."""
+        return 1
+
+    @property
+    def n_state_nodes(self) -> int:
+        """``N d + 1`` state columns."""
+        return self.N * self.d + 1
+
+    @property
+    def n_controls(self) -> int:
+        """``N d`` control columns."""
+        return self.N * self.d
 
 
 @functools.lru_cache(maxsize=16)
-def free_time_lgr_nlp(N, d, kind, tol, max_iter):
+def get_free_time_lgr(N, d, kind, tol, max_iter) -> FreeTimeLGRTranscription:
     """The free-final-time LGR NLP of ``N`` intervals (built once per mesh size).
 
-    Decision vector ``[s, vec(X), vec(u)]``: the time-scale multiplier ``s = T / t_c``, the
-    scaled states (7, N d + 1) and the normalised controls (3, N d), ``|u_i| <= 1``. NLP
-    parameters: the slew parameters of :mod:`~solvers.optimal_control.problem`, ``u_scale``
-    (3) and the interval lengths ``h`` (N, summing to 1)."""
+    Parameters
+    ----------
+    N, d : int
+        Mesh intervals and Radau points per interval.
+    kind : str
+        ``"box"`` or ``"norm"``.
+    tol : float
+        IPOPT ``tol``.
+    max_iter : int
+        IPOPT iteration limit.
+
+    Returns
+    -------
+    FreeTimeLGRTranscription
+        Cached, shared by every caller with the same arguments (do not modify it).
+    """
     _, C, _ = radau_data(d)
     n_nodes, n_ctrl = N * d + 1, N * d
     residual = dynamics_function("implicit", free_time=True)
@@ -64,11 +164,11 @@ def free_time_lgr_nlp(N, d, kind, tol, max_iter):
     solver = ca.nlpsol(f"min_time_lgr_{N}_{d}_{kind}", "ipopt", nlp, opts)
     lbx = np.concatenate([[1e-3], np.full(7 * n_nodes, -np.inf), np.full(3 * n_ctrl, -1.0)])
     ubx = np.concatenate([[np.inf], np.full(7 * n_nodes, np.inf), np.full(3 * n_ctrl, 1.0)])
-    return solver, lbx, ubx, lbg, ubg
+    return FreeTimeLGRTranscription(N, d, kind, solver, lbx, ubx, lbg, ubg)
 
 
 def unpack_free_time(z, N, d):
-    """The parts of a decision vector of :func:`free_time_lgr_nlp`.
+    """The parts of a decision vector of :class:`FreeTimeLGRTranscription`.
 
     Parameters
     ----------
@@ -86,11 +186,8 @@ def unpack_free_time(z, N, d):
     u : ndarray, shape (3, N d)
         Normalised controls (body axes).
     """
-    n_nodes, n_ctrl = N * d + 1, N * d
-    S = float(z[0])
-    X = np.reshape(z[1: 1 + 7 * n_nodes], (7, n_nodes), order="F")
-    u = np.reshape(z[1 + 7 * n_nodes:], (3, n_ctrl), order="F")
-    return S, X, u
+    lead, X, u = FreeTimeLGRTranscription(N, d, "box").split(z)
+    return float(lead[0]), X, u
 
 
 @functools.lru_cache(maxsize=1)
@@ -107,16 +204,79 @@ def rk4_step():
     return ca.Function("rk4_step", [x, U, hs, p], [x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
 
-@functools.lru_cache(maxsize=16)
-def phase_nlp(n_phases, n_steps, kind, tol, max_iter):
+@dataclasses.dataclass
+class PhaseTranscription(FreeTimeTranscription):
     """The switch-time NLP: phase durations (and, for a norm bound, torque directions).
 
-    Box: the phase torques are fixed at the vertices ``+-b_i`` found by the collocation, the
-    unknowns are the durations alone. Norm: each phase torque is ``m v_j / |v_j|`` with
-    ``v_j`` free, so it lies on the bound exactly (an inequality ``|u| <= 1`` would be met by
-    IPOPT only to its constraint tolerance, which shortens T by as much). The dynamics are
-    integrated by ``n_steps`` classical Runge-Kutta steps per phase (:func:`rk4_step`).
-    Returns ``(solver, lbx, ubx, lbg, ubg)``."""
+    Box: the phase torques are fixed at the vertices ``+-b_i`` found by the collocation (NLP
+    parameters), the unknowns are the durations alone. Norm: each phase torque is
+    ``m v_j / |v_j|`` with ``v_j`` free (the controls, 3 per phase), so it lies on the bound
+    exactly (an inequality ``|u| <= 1`` would be met by IPOPT only to its constraint
+    tolerance, which shortens T by as much). Decision vector ``[D, vec(v)]`` (the durations
+    are the leading variables, ``D >= 0``; no states); objective ``sum(D)``; constraints the
+    terminal conditions and the sign row. Built by :func:`get_phase`.
+
+    Attributes
+    ----------
+    n_phases, n_steps : int
+        Phases, and Runge-Kutta steps per phase.
+    kind : str
+        ``"box"`` or ``"norm"``.
+    solver : casadi.Function
+        The IPOPT ``nlpsol``; ``p`` is the slew parameters, ``u_scale`` (3) and, for a box,
+        the phase torques ``vec(v)`` (3 per phase).
+    lbx, ubx, lbg, ubg : ndarray
+        Variable and constraint bounds.
+    """
+
+    n_phases: int
+    n_steps: int
+    kind: str
+    solver: ca.Function
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+    @property
+    def n_leading(self) -> int:
+        """The phase durations."""
+        return self.n_phases
+
+    @property
+    def n_state_nodes(self) -> int:
+        """No states: the phases are integrated inside the NLP."""
+        return 0
+
+    @property
+    def n_controls(self) -> int:
+        """The torque directions of a norm bound (one per phase); none for a box."""
+        return self.n_phases if self.kind == "norm" else 0
+
+
+@functools.lru_cache(maxsize=16)
+def get_phase(n_phases, n_steps, kind, tol, max_iter) -> PhaseTranscription:
+    """The switch-time NLP (:class:`PhaseTranscription`), built once per size.
+
+    The dynamics are integrated by ``n_steps`` classical Runge-Kutta steps per phase
+    (:func:`rk4_step`).
+
+    Parameters
+    ----------
+    n_phases, n_steps : int
+        Phases, and Runge-Kutta steps per phase.
+    kind : str
+        ``"box"`` or ``"norm"``.
+    tol : float
+        IPOPT ``tol``.
+    max_iter : int
+        IPOPT iteration limit.
+
+    Returns
+    -------
+    PhaseTranscription
+        Cached, shared by every caller with the same arguments (do not modify it).
+    """
     phase = rk4_step().mapaccum("rk4_phase", n_steps, [0], [0])
     D = ca.MX.sym("D", n_phases)
     v = ca.MX.sym("v", 3, n_phases)
@@ -127,17 +287,17 @@ def phase_nlp(n_phases, n_steps, kind, tol, max_iter):
         u = v[:, j] / ca.norm_2(v[:, j]) if kind == "norm" else v[:, j]
         traj = phase(x, ca.repmat(u_scale * u, 1, n_steps), D[j] / n_steps, p_slew)
         x = traj[:, -1]
-    term, sign = terminal_conditions(x, params)
+    g, lbg, ubg, _ = assemble_constraints(None, None, x, params)
     p = ca.vertcat(p_slew, u_scale)
     if kind == "norm":
         z = ca.vertcat(D, ca.vec(v))
     else:
         z = D
         p = ca.vertcat(p, ca.vec(v))
-    nlp = {"x": z, "p": p, "f": ca.sum1(D), "g": ca.vertcat(term, sign)}
+    nlp = {"x": z, "p": p, "f": ca.sum1(D), "g": g}
     opts = {"print_time": False, "ipopt": ipopt_options(tol, max_iter)}
     solver = ca.nlpsol("min_time_phases", "ipopt", nlp, opts)
     n_z = n_phases * (4 if kind == "norm" else 1)
     lbx = np.concatenate([np.zeros(n_phases), np.full(n_z - n_phases, -np.inf)])
     ubx = np.full(n_z, np.inf)
-    return solver, lbx, ubx, np.zeros(7), np.concatenate([np.zeros(6), [np.inf]])
+    return PhaseTranscription(n_phases, n_steps, kind, solver, lbx, ubx, lbg, ubg)
