@@ -19,6 +19,7 @@ __all__ = [
     "TargetMotion",
     "angular_acceleration",
     "quat_derivative",
+    "quat_derivative_batched",
     "rigid_body_rhs_1d",
     "torque_for",
     "propagate_torque_free",
@@ -94,8 +95,10 @@ def quat_derivative(q, omega):
     vector part ``q_w omega + q_v x omega``, scalar part ``-(q_v . omega)`` with the dot
     product summed left to right, as :func:`~solvers.core.attitude.quat_multiply` and
     :func:`rigid_body_rhs_1d` sum it, so the three agree bit for bit (up to the sign of a
-    zero). Both simulators integrate this one definition (the torque-free coasts use its
-    single-state twin :func:`rigid_body_rhs_1d`).
+    zero). The adaptive simulator integrates this definition (the torque-free coasts use its
+    single-state twin :func:`rigid_body_rhs_1d`); the batched fixed-step simulator integrates
+    :func:`quat_derivative_batched`, the same formula with the dot product summed by
+    ``einsum`` (which can differ from this one in the last bit).
 
     Parameters
     ----------
@@ -115,6 +118,37 @@ def quat_derivative(q, omega):
     vector = q_scalar * omega + cross(q_vec, omega)
     scalar = -np.sum(q_vec * omega, axis=-1, keepdims=True)
     return 0.5 * np.concatenate([vector, scalar], axis=-1)
+
+
+def quat_derivative_batched(q, omega):
+    """``q_dot = 1/2 q (x) [omega, 0]`` on a batch of states: :func:`quat_derivative` with
+    the scalar part's dot product ``q_v . omega`` summed by ``np.einsum``.
+
+    The formula of :func:`quat_derivative` (vector part ``q_w omega + q_v x omega``, scalar
+    part ``-(q_v . omega)``), but ``einsum`` sums the three products in its own order, not
+    left to right, so the two can differ in the last bit. This is the summation order the
+    batched simulator (:class:`solvers.simulators.rk4.RK4Integrator`) has used since it was
+    written; it keeps that order so that its results (``J_M``, terminal errors,
+    ``saturated_fraction``) stay bit for bit what they were. The adaptive simulator keeps
+    :func:`quat_derivative` (and its twin :func:`rigid_body_rhs_1d`), so each simulator's
+    numbers are unchanged.
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., 4)
+        Attitudes ``[x, y, z, w]``, inertial to body (not normalised here).
+    omega : ndarray, shape (..., 3)
+        Body rates (rad/s, body axes).
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        ``q_dot`` (1/s).
+    """
+    qv, qw = q[..., :3], q[..., 3:]
+    vec = qw * omega + cross(qv, omega)
+    return 0.5 * np.concatenate([vec, -np.einsum("...i,...i->...", qv, omega)[..., None]],
+                                axis=-1)
 
 
 def rigid_body_rhs_1d(q, omega, torque, inertia, inertia_inv, bias):

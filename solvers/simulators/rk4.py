@@ -42,7 +42,10 @@ both). Without a limit nothing of this runs: the path is the one above, step for
 Cases may differ in inertia (full matrices), momentum bias and boundary conditions (one
 duration and sample period per batch: :func:`~solvers.simulators.batch.simulate_batch` groups
 them). The dynamics are :mod:`solvers.core.dynamics`' array functions, the same definitions
-the reference integrates.
+the reference integrates: :func:`~solvers.core.dynamics.angular_acceleration` and, for the
+kinematics, :func:`~solvers.core.dynamics.quat_derivative_batched` (the formula of
+:func:`~solvers.core.dynamics.quat_derivative` with the dot product summed in this
+integrator's own order, ``einsum``, so that its results stay bit for bit what they were).
 
 Conventions: quaternions ``[x, y, z, w]`` inertial to body; rates, accelerations and torques in
 body axes; SI units and radians.
@@ -55,7 +58,7 @@ import math
 import numpy as np
 
 from ..core.attitude import quat_normalize
-from ..core.dynamics import angular_acceleration, quat_derivative
+from ..core.dynamics import angular_acceleration, quat_derivative_batched
 from .integrator import Integrator, Segment
 
 __all__ = ["RK4Integrator", "coast_batched", "time_above_zero", "DEFAULT_STEPS_PER_INTERVAL",
@@ -99,7 +102,8 @@ def coast_batched(q, w, inertia, inertia_inv, bias, duration, n_steps):
     h = duration / n_steps
 
     def f(q, w):
-        return quat_derivative(q, w), angular_acceleration(inertia, inertia_inv, bias, w, 0.0)
+        return (quat_derivative_batched(q, w),
+                angular_acceleration(inertia, inertia_inv, bias, w, 0.0))
 
     for _ in range(n_steps):
         k1q, k1w = f(q, w)
@@ -217,7 +221,7 @@ class RK4Integrator(Integrator):
                 M = np.where(mask, M, 0.0)
                 if j % (2 * m) == 0 and wd_des is not None:
                     grid_des[j // (2 * m)] = (wd_des, wdd_des)
-                return quat_derivative(q, w), angular_acceleration(
+                return quat_derivative_batched(q, w), angular_acceleration(
                     b.inertia, b.inertia_inv, b.momentum_bias, w, M), M
         else:
             # the command depends on time only: all half-step times of all cases in one call
@@ -234,7 +238,7 @@ class RK4Integrator(Integrator):
 
             def f(j, q, w):
                 M = M_s[:, j]
-                return quat_derivative(q, w), angular_acceleration(
+                return quat_derivative_batched(q, w), angular_acceleration(
                     b.inertia, b.inertia_inv, b.momentum_bias, w, M), M
 
         dJ, dJr = np.zeros(n), np.zeros(n)
