@@ -223,7 +223,7 @@ def optima(paper_cases):
 
 @pytest.mark.parametrize("name", ["paper-1", "paper-2", "paper-3", "paper-1-bias"])
 def test_resimulate_against_a_reference_integration(optima, name):
-    from solvers.optimal_control.certify import resimulate
+    from solvers.optimal_control.resimulation import resimulate
 
     case, tr, x, qT, J = optima[name]
     got = resimulate(case, tr, x, qT, case.wT)

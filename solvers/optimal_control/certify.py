@@ -6,8 +6,10 @@ docstring of :mod:`solvers.optimal_control.optimum` gives the reasons):
 * the mesh-error estimates (:func:`mesh_error_estimate` for a smooth optimum,
   :func:`observed_order_error` at the measured order when a control bound is active);
 * the re-integration of the optimal torque with scipy through :mod:`solvers.core.dynamics`,
-  independent of the CasADi model (:func:`resimulate`, :func:`certify_resimulation`; the
-  piecewise torques of the minimum-time route, :func:`reintegrate_segments`);
+  independent of the CasADi model (:func:`~.resimulation.resimulate`,
+  :func:`certify_resimulation`; the piecewise torques of the minimum-time route,
+  :func:`~.resimulation.reintegrate_segments`; both are :mod:`.resimulation`'s one
+  integration, :func:`~.resimulation.integrate_segments`);
 * the second transcription (:func:`hermite_simpson_check`);
 * all of it together on the best optimum of a search (:func:`certify_optimum`), after the
   second-order check of :mod:`solvers.optimal_control.second_order`.
@@ -21,19 +23,17 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from ..core.attitude import eigen_angle
-from ..core.dynamics import angular_acceleration, quat_derivative, rigid_body_rhs_1d
 from ..core.gap import cost_floor, relative_change
 from .problem import Scale
+from .resimulation import resimulate
 from .result import PEAK_RTOL, peak_torque_figures
 from .second_order import active_bound_rows
 from .transcriptions.base import Transcription, accepted, rejection
 from .transcriptions.lgr import DENSE_SAMPLES_PER_NODE
 
-__all__ = ["mesh_error_estimate", "observed_order_error", "fine_utilisation", "resimulate",
-           "certify_resimulation", "hermite_simpson_check", "reintegrate_segments",
+__all__ = ["mesh_error_estimate", "observed_order_error", "fine_utilisation",
+           "certify_resimulation", "hermite_simpson_check",
            "certify_optimum", "Certification"]
 
 #: A change between meshes below this is taken as inside the asymptotic convergence regime,
@@ -136,77 +136,6 @@ def fine_utilisation(tr, x, limit, ic, T) -> float:
     return peak_torque_figures(U.T * ic / T**2, limit)["bound_utilisation"]
 
 
-def resimulate(case, tr, x, qT_target, wT_target):
-    """Integrate the optimal torque polynomial with scipy (:mod:`solvers.core.dynamics`),
-    interval by interval (the torque is discontinuous at mesh points).
-
-    The right-hand side is the single-state fast path of the dynamics
-    (:func:`solvers.core.dynamics.rigid_body_rhs_1d`, the same numbers as the array functions)
-    with the torque polynomial evaluated by Horner's rule in Python floats.
-
-    Parameters
-    ----------
-    case : Case
-        The slew (inertia, bias, q0, w0, T).
-    tr : LGRTranscription
-        The mesh of ``x``.
-    x : ndarray
-        Decision vector (scaled variables).
-    qT_target, wT_target : ndarray
-        The target: quaternion ``[x, y, z, w]`` inertial to body, body rate (rad/s).
-
-    Returns
-    -------
-    dict
-        ``J`` (re-integrated, N^2 m^2 s), ``err_T_deg`` (eigen-angle to the target),
-        ``rate_err_T_deg_s`` and ``quat_norm_T``.
-
-    Raises
-    ------
-    RuntimeError
-        If the integration fails.
-    """
-    T = case.duration
-    ic = Scale.of(case.inertia, T).inertia
-    inertia, inertia_inv, bias = (np.asarray(a, dtype=float).tolist() for a in
-                                  (case.inertia, case.inertia_inv, case.momentum_bias))
-    N = tr.N
-    y = np.concatenate([case.q0, case.w0, [0.0]])
-    Jscale = max(abs(tr.scaled_cost(x)) * ic**2 / T**3, 1e-300)
-    atol = np.concatenate([np.full(4, 1e-14), np.full(3, 1e-16), [1e-15 * Jscale]])
-    for k in range(N):
-        nodes, vals = tr.control_polynomial(x, k)
-        vals = vals * ic / T**2
-        t_a, t_b = k * T / N, (k + 1) * T / N
-
-        # monomial coefficients of the interpolating torque polynomial (Vandermonde solve,
-        # exact for d <= 9 nodes in [0, 1]), highest degree first for Horner's rule
-        coeffs = np.linalg.solve(np.vander(nodes, increasing=True), vals.T)  # (d, 3)
-        (lead_x, lead_y, lead_z), *lower = coeffs[::-1].tolist()
-
-        def rhs(t, yy, t_a=t_a, lower=lower, lead=(lead_x, lead_y, lead_z)):
-            s = (t - t_a) * N / T
-            mx, my, mz = lead
-            for cx, cy, cz in lower:
-                mx, my, mz = mx * s + cx, my * s + cy, mz * s + cz
-            qx, qy, qz, qw, wx, wy, wz, _ = yy.tolist()
-            return (*rigid_body_rhs_1d((qx, qy, qz, qw), (wx, wy, wz), (mx, my, mz),
-                                       inertia, inertia_inv, bias),
-                    mx * mx + my * my + mz * mz)
-
-        sol = solve_ivp(rhs, (t_a, t_b), y, method="DOP853", rtol=1e-12, atol=atol)
-        if not sol.success:
-            raise RuntimeError(f"re-integration failed: {sol.message}")
-        y = sol.y[:, -1]
-    qf, wf = y[:4], y[4:7]
-    return {
-        "J": float(y[7]),
-        "err_T_deg": float(np.degrees(eigen_angle(qf, qT_target))),
-        "rate_err_T_deg_s": float(np.degrees(np.linalg.norm(wf - wT_target))),
-        "quat_norm_T": float(np.linalg.norm(qf)),
-    }
-
-
 def certify_resimulation(case, tr, x, qT, wT, J, options, problems):
     """Re-integrate the optimal torque and append to ``problems`` every check that fails.
 
@@ -296,44 +225,6 @@ def hermite_simpson_check(case, tr, x, p, options, backend, bound=None, extrapol
         info[-1]["J"] = Js[-1]
     # the h^4 extrapolation assumes a smooth optimum; with an active bound the finer J is used
     return ((16 * Js[1] - Js[0]) / 15.0 if extrapolate else Js[1]), info
-
-
-def reintegrate_segments(case, segments, q_target):
-    """Integrate torque segments ``(duration, torque_function(t_local))`` with DOP853 through
-    :mod:`solvers.core.dynamics` (independent of the CasADi model): the re-integration check
-    of the minimum-time route (:mod:`solvers.optimal_control.min_time`).
-
-    Parameters
-    ----------
-    case : Case
-        The slew (inertia, bias, q0, w0, wT).
-    segments : sequence of (float, callable)
-        Durations (s) and body torques (N m) as functions of the time since the segment's
-        start.
-    q_target : array_like, shape (4,)
-        The target attitude ``[x, y, z, w]`` (inertial to body).
-
-    Returns
-    -------
-    dict
-        ``err_T_deg`` (eigen-angle to ``q_target``), ``rate_err_T_deg_s`` (to ``case.wT``) and
-        ``quat_norm_T``.
-    """
-    I, Iinv, hb = case.inertia, case.inertia_inv, case.momentum_bias
-    y = np.concatenate([case.q0, case.w0])
-    for duration, torque in segments:
-        def rhs(t, yy, torque=torque):
-            return np.concatenate([quat_derivative(yy[:4], yy[4:]),
-                                   angular_acceleration(I, Iinv, hb, yy[4:], torque(t))])
-
-        sol = solve_ivp(rhs, (0.0, duration), y, method="DOP853", rtol=1e-13,
-                        atol=np.concatenate([np.full(4, 1e-15), np.full(3, 1e-16)]))
-        if not sol.success:
-            raise RuntimeError(f"re-integration failed: {sol.message}")
-        y = sol.y[:, -1]
-    return {"err_T_deg": float(np.degrees(eigen_angle(y[:4], q_target))),
-            "rate_err_T_deg_s": float(np.degrees(np.linalg.norm(y[4:] - case.wT))),
-            "quat_norm_T": float(np.linalg.norm(y[:4]))}
 
 
 @dataclasses.dataclass

@@ -61,8 +61,8 @@ A case without a limit has no minimum time (any time can be bought with torque):
 The work is split by stage: :mod:`.min_time_collocation` (the scaled free-time problem,
 :meth:`~.slew_problem.SlewProblem.minimum_time`, and the refined collocation),
 :mod:`.min_time_switching` (the switching structure, the switch-time problem and the minimum
-principle); the NLPs are :mod:`.transcriptions.free_time` and the re-integration check is that
-of :mod:`.certify` (:func:`~.certify.reintegrate_segments`).
+principle); the NLPs are :mod:`.transcriptions.free_time` and the re-integration check is
+:func:`~.resimulation.reintegrate_segments` (the one integration of :mod:`.resimulation`).
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ import numpy as np
 
 from ..core.attitude import eigen_angle
 from ..core.jsonsafe import json_safe
-from .certify import reintegrate_segments
+from .resimulation import reintegrate_segments
 from .min_time_collocation import collocate, collocation_segments, eigen_axis_time
 from .min_time_switching import (phase_segments, switching_structure, switch_time_stage,
                                  switching_function_violation)

@@ -326,7 +326,7 @@ def collocation_segments(col):
     -------
     list of (float, callable)
         Per mesh interval its length (s) and the torque ``M(t)`` (N m, body axes) as a function
-        of the time since the interval's start, for :func:`~.certify.reintegrate_segments`.
+        of the time since the interval's start, for :func:`~.resimulation.reintegrate_segments`.
     """
     sc, h, d, u = col.sc, col.h, col.d, col.u
     tau, _, _ = radau_data(d)

@@ -275,7 +275,7 @@ def switching_function_violation(col, stage, opt):
 
 
 def phase_segments(stage, sc):
-    """The phase solution's torque as segments for :func:`~.certify.reintegrate_segments`.
+    """The phase solution's torque as segments for :func:`~.resimulation.reintegrate_segments`.
 
     Parameters
     ----------

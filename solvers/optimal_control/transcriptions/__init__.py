@@ -7,7 +7,9 @@
 - :mod:`.lgr`: Legendre-Gauss-Radau collocation (fixed final time), the search and
   certification mesh of the optimum;
 - :mod:`.hermite_simpson`: separated Hermite-Simpson, the independent second transcription of
-  the certification.
+  the certification;
+- :mod:`.free_time`: the minimum time's NLPs, free-final-time LGR and the switch-time
+  (Runge-Kutta phase) problem, with leading time variables and variable bounds.
 
 Each subclass of :class:`.base.Transcription` adds only its defects and its quadrature. The
 NLPs are built once per mesh and cached in-process (:func:`clear_built_nlps` forgets them).
