@@ -39,13 +39,14 @@ import time
 import numpy as np
 
 from .options import OptimumOptions
-from .problem import ControlBound, Scale, scaled_parameters
+from .problem import ControlBound
+from .slew_problem import SlewProblem
 from .transcriptions.base import FEASIBILITY_TOL, accepted, constraint_violation
 from .collocation_plan import CollocationPlan
 from .transcriptions.lgr import get_lgr
 
 __all__ = ["CollocationPlan", "RecedingNLP", "RecedingSolution", "WARM_START",
-           "FEASIBILITY_TOL"]
+           "FEASIBILITY_TOL", "as_problem"]
 
 #: IPOPT options added to the receding NLP's solver for warm re-solves: start from the given
 #: primal-dual point (``x0``, ``lam_g0``), hardly pushed off the bounds. The barrier starts
@@ -57,6 +58,21 @@ __all__ = ["CollocationPlan", "RecedingNLP", "RecedingSolution", "WARM_START",
 WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
               "warm_start_bound_frac": 1e-9, "warm_start_slack_bound_push": 1e-9,
               "warm_start_slack_bound_frac": 1e-9, "warm_start_mult_bound_push": 1e-9}
+
+
+def as_problem(problem) -> SlewProblem:
+    """The :class:`~.slew_problem.SlewProblem` of a problem or a case.
+
+    Parameters
+    ----------
+    problem : SlewProblem or Case
+
+    Returns
+    -------
+    SlewProblem
+        ``problem`` itself, or :meth:`SlewProblem.from_case` of a case.
+    """
+    return problem if isinstance(problem, SlewProblem) else SlewProblem.from_case(problem)
 
 
 @dataclasses.dataclass
@@ -143,13 +159,15 @@ class RecedingNLP:
         return self.warm
 
     @staticmethod
-    def parameters(case, t, q, w, qT_signed):
-        """NLP parameters and scale of the problem from ``(q, w)`` at ``t`` to T.
+    def parameters(problem, t, q, w, qT_signed):
+        """NLP parameters and scale of the problem from ``(q, w)`` at ``t`` to T
+        (:meth:`.slew_problem.SlewProblem.horizon_parameters`).
 
         Parameters
         ----------
-        case : Case
-            Body (inertia, bias), target rate ``wT`` and duration T.
+        problem : SlewProblem or Case
+            The slew's problem (a case is taken as :meth:`SlewProblem.from_case`): body
+            (inertia, bias), target rate ``wT`` and duration T.
         t : float
             Start of the horizon (s), ``t < T``.
         q : array_like, shape (4,)
@@ -166,18 +184,15 @@ class RecedingNLP:
         scale : Scale
             ``I_c`` and ``T_ref``.
         """
-        horizon = case.duration - float(t)
-        p, ic = scaled_parameters(case.inertia, case.momentum_bias, horizon, q, w, qT_signed,
-                                  case.wT)
-        return p, Scale(ic, horizon)
+        return as_problem(problem).horizon_parameters(t, q, w, qT_signed)
 
-    def bound(self, case, scale):
+    def bound(self, problem, scale):
         """The case's actuator limit in the scaled control of a horizon.
 
         Parameters
         ----------
-        case : Case
-            The slew (its ``actuator``, or none).
+        problem : SlewProblem or Case
+            The slew's problem (its case's ``actuator``, or none).
         scale : Scale
             The horizon's scale (:meth:`parameters`).
 
@@ -186,7 +201,8 @@ class RecedingNLP:
         ControlBound or None
             :meth:`.problem.ControlBound.from_actuator` (None without a limit).
         """
-        return ControlBound.from_actuator(getattr(case, "actuator", None), scale)
+        return ControlBound.from_actuator(getattr(as_problem(problem).case, "actuator", None),
+                                          scale)
 
     def shifted_guess(self, plan, t, q, w, scale):
         """A start for the horizon ``[t, T]``: ``plan`` evaluated on the new mesh, scaled.
@@ -313,7 +329,7 @@ class RecedingNLP:
                 * r**3).ravel()
         return out
 
-    def cold_starts(self, case, t, q, w, windings=(-2, -1, 0, 1, 2)):
+    def cold_starts(self, problem, t, q, w, windings=(-2, -1, 0, 1, 2)):
         """The generic starts of the global search for the horizon ``[t, T]`` from ``(q, w)``.
 
         The guesses of :func:`.guesses.initial_guesses` (eigen-axis smoothsteps through the
@@ -322,8 +338,8 @@ class RecedingNLP:
 
         Parameters
         ----------
-        case : Case
-            The slew (body, target, duration, actuator).
+        problem : SlewProblem or Case
+            The slew's problem (body, target, duration, actuator of its case).
         t : float
             Start of the horizon (s).
         q, w : array_like
@@ -340,11 +356,13 @@ class RecedingNLP:
         """
         from .guesses import initial_guesses
 
+        problem = as_problem(problem)
+        case = problem.case
         horizon = case.duration - float(t)
         rest = case.with_changes(q0=q, w0=w, duration=horizon, sample_period=horizon)
         out = {}
         for name, (sign, traj) in initial_guesses(rest, case.qT, case.wT, windings).items():
-            p, scale = self.parameters(case, t, rest.q0, rest.w0, sign * case.qT)
+            p, scale = self.parameters(problem, t, rest.q0, rest.w0, sign * case.qT)
             out[name] = (sign, p, self.interpolated_guess(traj, rest.q0, rest.w0, scale))
         return out
 

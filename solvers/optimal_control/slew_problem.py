@@ -117,6 +117,34 @@ class SlewProblem:
 
         return cost_floor(self.case.inertia, self.case.duration)
 
+    def horizon_parameters(self, t, q, w, qT_signed):
+        """NLP parameters and scale of the receding problem from ``(q, w)`` at ``t`` to the
+        target at T (the same problem over the horizon ``T - t``, :mod:`.receding`).
+
+        Parameters
+        ----------
+        t : float
+            Start of the horizon (s), ``t < T``.
+        q : array_like, shape (4,)
+            Initial attitude ``[x, y, z, w]`` (inertial to body), as measured.
+        w : array_like, shape (3,)
+            Initial body rate (rad/s, body axes).
+        qT_signed : array_like, shape (4,)
+            The target quaternion with the sign the plan reaches.
+
+        Returns
+        -------
+        p : ndarray
+            :func:`scaled_parameters` with ``T_ref = T - t``.
+        scale : Scale
+            ``I_c`` and ``T_ref``.
+        """
+        c = self.case
+        horizon = self.duration - float(t)
+        p, ic = scaled_parameters(c.inertia, c.momentum_bias, horizon, q, w, qT_signed,
+                                  self.wT)
+        return p, Scale(ic, horizon)
+
     def parameters(self, sign: int) -> np.ndarray:
         """The NLP parameters towards the target ``sign * qT`` (:func:`scaled_parameters`).
 

@@ -153,6 +153,7 @@ class NMPCLaw(SlewLaw):
                  tol=1e-10, max_iter=100):
         super().__init__(cases)
         from ..optimal_control.collocation_plan import CollocationPlan
+        from ..optimal_control.slew_problem import SlewProblem
 
         b = self.cases
         T, dt = b.duration, b.sample_period
@@ -179,16 +180,20 @@ class NMPCLaw(SlewLaw):
         self.first_plan_start = [""] * b.n
         self.failed_solves = np.zeros(b.n, dtype=int)
         self.last_failure = [""] * b.n
-        for i, case in enumerate(b.cases):
-            self._first_plan(i, case)
+        #: Per case its :class:`~solvers.optimal_control.slew_problem.SlewProblem`, which every
+        #: re-solve starts from.
+        self.problems = [SlewProblem.from_case(case) for case in b.cases]
+        for i, problem in enumerate(self.problems):
+            self._first_plan(i, problem)
 
-    def _first_plan(self, i, case):
+    def _first_plan(self, i, problem):
         """The global search of the first plan: every generic start, solved cold over [0, T]."""
-        nlp = self._nlp(case)
+        nlp = self._nlp(problem)
+        case = problem.case
         best, rejected = None, []
-        for name, (sign, p, x0) in nlp.cold_starts(case, 0.0, case.q0, case.w0).items():
-            _, scale = nlp.parameters(case, 0.0, case.q0, case.w0, sign * case.qT)
-            sol = nlp.solve(p, x0, nlp.bound(case, scale), warm=False)
+        for name, (sign, p, x0) in nlp.cold_starts(problem, 0.0, case.q0, case.w0).items():
+            _, scale = nlp.parameters(problem, 0.0, case.q0, case.w0, sign * case.qT)
+            sol = nlp.solve(p, x0, nlp.bound(problem, scale), warm=False)
             if not sol.accepted:
                 rejected.append(f"{name}: IPOPT exit {sol.status}")
             elif best is None or sol.f < best[1].f:
@@ -203,8 +208,8 @@ class NMPCLaw(SlewLaw):
         self.first_plan_start[i] = name
         self._accept(i, nlp, sol, 0.0, scale)
 
-    def _nlp(self, case):
-        kind = None if case.actuator is None else case.actuator.kind
+    def _nlp(self, problem):
+        kind = problem.bound_kind
         if kind not in self._nlps:
             from ..optimal_control.receding import RecedingNLP
 
@@ -251,20 +256,20 @@ class NMPCLaw(SlewLaw):
         b = self.cases
         t = float(t)
         self._t_update = t
-        for i, case in enumerate(b.cases):
+        for i, problem in enumerate(self.problems):
             if self._plans[i] is None:
                 continue
-            nlp = self._nlp(case)
+            nlp = self._nlp(problem)
             plan = self._plans[i]
             q = np.asarray(q_measured[i], dtype=float)
             if np.dot(q, plan.attitude(t)[0]) < 0:
                 q = -q  # the plan's quaternion sign (the NLP fixes S(0) = q as given)
             w = np.asarray(w_measured[i], dtype=float)
-            p, scale = nlp.parameters(case, t, q, w, self.target_signs[i] * case.qT)
+            p, scale = nlp.parameters(problem, t, q, w, self.target_signs[i] * problem.case.qT)
             x0 = nlp.shifted_guess(plan, t, q, w, scale)
             _, lam_prev, t_prev, horizon_prev = self._points[i]
             lam0 = nlp.shifted_multipliers(lam_prev, t_prev, horizon_prev, t, scale.time)
-            sol = nlp.solve(p, x0, nlp.bound(case, scale), lam0, warm=True)
+            sol = nlp.solve(p, x0, nlp.bound(problem, scale), lam0, warm=True)
             self.solves[i].append(sol)
             if sol.accepted:
                 self._accept(i, nlp, sol, t, scale)
