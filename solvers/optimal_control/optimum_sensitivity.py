@@ -42,6 +42,7 @@ from ..core.attitude import quat_multiply
 from .guesses import trajectory_to_lgr
 from .options import OptimumOptions
 from .problem import ControlBound, Scale, scaled_parameters
+from .slew_problem import as_problem
 from .transcriptions.lgr import get_lgr
 
 __all__ = ["optimum_sensitivity", "resolve_J", "format_markdown", "PARAMETERS", "LAM_P_SIGN",
@@ -142,7 +143,9 @@ def _step(phys, name):
     return 1e-6
 
 
-def _setup(case, optimum):
+def _setup(problem, optimum):
+    """The re-solve of an optimum: its LGR NLP (the problem's bound variant), warm start and
+    target sign."""
     data = optimum.to_dict()
     opts = dict(data.get("options") or {})
     opts["windings"] = tuple(opts.get("windings", (0,)))
@@ -150,10 +153,8 @@ def _setup(case, optimum):
                                 if k in {f.name for f in dataclasses.fields(OptimumOptions)}})
     meshes = (data.get("certification") or {}).get("meshes") or []
     N = int(meshes[-1]["N"]) if meshes else options.mesh_intervals
-    limit = getattr(case, "actuator", None)
-    tr = get_lgr(N, options.degree, options.ipopt_options(),
-                 bound_kind=None if limit is None else limit.kind)
-    x0, _ = trajectory_to_lgr(tr, optimum.trajectory, case)
+    tr = get_lgr(N, options.degree, options.ipopt_options(), bound_kind=problem.bound_kind)
+    x0, _ = trajectory_to_lgr(tr, optimum.trajectory, problem.case)
     sign = int(data.get("sign") or 1)
     return tr, x0, sign
 
@@ -186,8 +187,10 @@ def resolve_J(case, optimum, name=None, eps=0.0, x0=None, terminal=None):
 
     Parameters
     ----------
-    case : Case
-        The slew whose optimum ``optimum`` is.
+    case : SlewProblem or Case
+        The slew whose optimum ``optimum`` is, as its problem (a case is taken as
+        :meth:`~.slew_problem.SlewProblem.from_case`); the perturbations move the physical
+        parameters of its case.
     optimum : OptimumResult or CachedOptimum
         The solved optimum of ``case``: its options, certification meshes, sign and (unless
         ``x0`` is given) trajectory, the warm start.
@@ -218,8 +221,9 @@ def resolve_J(case, optimum, name=None, eps=0.0, x0=None, terminal=None):
     ValueError
         If ``name`` is not one of :data:`PARAMETERS`.
     """
-    tr, xw, sign = _setup(case, optimum)
-    phys = _physical(case, sign)
+    problem = as_problem(case)
+    tr, xw, sign = _setup(problem, optimum)
+    phys = _physical(problem.case, sign)
     if terminal is not None:
         q_T = np.asarray(terminal[0], float)
         phys["qT"] = q_T if q_T @ phys["qT"] >= 0 else -q_T
@@ -243,7 +247,9 @@ def optimum_sensitivity(case, optimum, parameters=None):
 
     Parameters
     ----------
-    case : Case
+    case : SlewProblem or Case
+        The slew, as its problem (a case is taken as
+        :meth:`~.slew_problem.SlewProblem.from_case`).
     optimum : OptimumResult or CachedOptimum
         The certified optimum of ``case`` (its trajectory is the warm start).
     parameters : sequence of str, optional
@@ -256,9 +262,11 @@ def optimum_sensitivity(case, optimum, parameters=None):
         ``J`` (re-solved J*), ``N`` (mesh), ``status``, ``gradient`` {name: dJ*/dtheta},
         ``elasticity`` {name: theta/J* dJ*/dtheta} where theta != 0, and the units.
     """
+    problem = as_problem(case)
+    case = problem.case
     if parameters is None:
         parameters = PARAMETERS + bound_parameters(case)
-    tr, x0, sign = _setup(case, optimum)
+    tr, x0, sign = _setup(problem, optimum)
     phys = _physical(case, sign)
     p, jfac = _scaled(phys)
     f, x, lam_p, ok, status, lam_g = _solve(tr, x0, p, _bound(phys))

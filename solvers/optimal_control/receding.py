@@ -40,13 +40,13 @@ import numpy as np
 
 from .options import OptimumOptions
 from .problem import ControlBound
-from .slew_problem import SlewProblem
+from .slew_problem import as_problem
 from .transcriptions.base import FEASIBILITY_TOL, accepted, constraint_violation
 from .collocation_plan import CollocationPlan
 from .transcriptions.lgr import get_lgr
 
 __all__ = ["CollocationPlan", "RecedingNLP", "RecedingSolution", "WARM_START",
-           "FEASIBILITY_TOL", "as_problem"]
+           "FEASIBILITY_TOL"]
 
 #: IPOPT options added to the receding NLP's solver for warm re-solves: start from the given
 #: primal-dual point (``x0``, ``lam_g0``), hardly pushed off the bounds. The barrier starts
@@ -58,21 +58,6 @@ __all__ = ["CollocationPlan", "RecedingNLP", "RecedingSolution", "WARM_START",
 WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
               "warm_start_bound_frac": 1e-9, "warm_start_slack_bound_push": 1e-9,
               "warm_start_slack_bound_frac": 1e-9, "warm_start_mult_bound_push": 1e-9}
-
-
-def as_problem(problem) -> SlewProblem:
-    """The :class:`~.slew_problem.SlewProblem` of a problem or a case.
-
-    Parameters
-    ----------
-    problem : SlewProblem or Case
-
-    Returns
-    -------
-    SlewProblem
-        ``problem`` itself, or :meth:`SlewProblem.from_case` of a case.
-    """
-    return problem if isinstance(problem, SlewProblem) else SlewProblem.from_case(problem)
 
 
 @dataclasses.dataclass

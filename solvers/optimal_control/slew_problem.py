@@ -14,7 +14,7 @@ import numpy as np
 
 from .problem import ControlBound, Scale, SlewParameters, scaled_parameters
 
-__all__ = ["SlewProblem"]
+__all__ = ["SlewProblem", "as_problem"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,3 +164,18 @@ class SlewProblem:
             return params.vector()
         return scaled_parameters(c.inertia, c.momentum_bias, self.case.duration, c.q0, c.w0,
                                  sign * self.qT, self.wT)[0]
+
+
+def as_problem(problem) -> SlewProblem:
+    """The :class:`~.slew_problem.SlewProblem` of a problem or a case.
+
+    Parameters
+    ----------
+    problem : SlewProblem or Case
+
+    Returns
+    -------
+    SlewProblem
+        ``problem`` itself, or :meth:`SlewProblem.from_case` of a case.
+    """
+    return problem if isinstance(problem, SlewProblem) else SlewProblem.from_case(problem)
