@@ -14,7 +14,7 @@ import numpy as np
 
 from .problem import ControlBound, Scale, SlewParameters, scaled_parameters
 
-__all__ = ["SlewProblem"]
+__all__ = ["SlewProblem", "as_problem"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,6 +117,34 @@ class SlewProblem:
 
         return cost_floor(self.case.inertia, self.case.duration)
 
+    def horizon_parameters(self, t, q, w, qT_signed):
+        """NLP parameters and scale of the receding problem from ``(q, w)`` at ``t`` to the
+        target at T (the same problem over the horizon ``T - t``, :mod:`.receding`).
+
+        Parameters
+        ----------
+        t : float
+            Start of the horizon (s), ``t < T``.
+        q : array_like, shape (4,)
+            Initial attitude ``[x, y, z, w]`` (inertial to body), as measured.
+        w : array_like, shape (3,)
+            Initial body rate (rad/s, body axes).
+        qT_signed : array_like, shape (4,)
+            The target quaternion with the sign the plan reaches.
+
+        Returns
+        -------
+        p : ndarray
+            :func:`scaled_parameters` with ``T_ref = T - t``.
+        scale : Scale
+            ``I_c`` and ``T_ref``.
+        """
+        c = self.case
+        horizon = self.duration - float(t)
+        p, ic = scaled_parameters(c.inertia, c.momentum_bias, horizon, q, w, qT_signed,
+                                  self.wT)
+        return p, Scale(ic, horizon)
+
     def parameters(self, sign: int) -> np.ndarray:
         """The NLP parameters towards the target ``sign * qT`` (:func:`scaled_parameters`).
 
@@ -136,3 +164,18 @@ class SlewProblem:
             return params.vector()
         return scaled_parameters(c.inertia, c.momentum_bias, self.case.duration, c.q0, c.w0,
                                  sign * self.qT, self.wT)[0]
+
+
+def as_problem(problem) -> SlewProblem:
+    """The :class:`~.slew_problem.SlewProblem` of a problem or a case.
+
+    Parameters
+    ----------
+    problem : SlewProblem or Case
+
+    Returns
+    -------
+    SlewProblem
+        ``problem`` itself, or :meth:`SlewProblem.from_case` of a case.
+    """
+    return problem if isinstance(problem, SlewProblem) else SlewProblem.from_case(problem)
