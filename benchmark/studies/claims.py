@@ -236,7 +236,7 @@ def measure_claims(outcomes, audits, convergence=None, rate_study=None, findings
         at_small = {r["case"]: r for r in convergence["rows"] if r["dt"] == small}
         fitted = [v for o in orders.values() for k, v in o.items() if k != "J_M" and v]
         add("Lagrange law tends to the osculating law as dt -> 0 (design criterion)",
-            "Eqs 37-48 (Eq 44 corrected), limit",
+            "Eqs 37-48 limit (Eq 44 corrected)",
             f"dt = {max(convergence['dt_values']):g} ... {small:g} s, largest difference over "
             "the slew from osculating: " + "; ".join(
                 f"{n}: attitude {at_small[n]['attitude_deg']:.2g} deg, J_M "

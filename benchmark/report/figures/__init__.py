@@ -19,13 +19,15 @@ clock, the claims it tests and their verdicts"). Body axes are drawn in inertial
 
 The package's modules: :mod:`~benchmark.report.figures.common` (styles, the Agg figure, the
 trajectories and their coast, Jr, PNG writing), :mod:`~benchmark.report.figures.paper` (the
-paper's figures and captions, :func:`make_figures`) and
+paper's figures, :func:`make_figures`), :mod:`~benchmark.report.figures.captions` (their
+captions for REPORT.md) and
 :mod:`~benchmark.report.figures.studies` (time histories, the actuator-limit study, the
 leaderboard's Pareto plot).
 """
 
 from .common import save_png
-from .paper import CAPTIONS, FIGURES, STUDY_FIGURES, caption, make_figures
+from .captions import CAPTIONS, caption
+from .paper import FIGURES, STUDY_FIGURES, make_figures
 from .studies import history_figure, pareto_figure, torque_limit_figure, write_torque_limit_figure
 
 __all__ = ["make_figures", "FIGURES", "STUDY_FIGURES", "caption", "CAPTIONS",
