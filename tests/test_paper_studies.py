@@ -135,3 +135,22 @@ def test_captions_name_the_paper_figure_and_attach_claims_by_any_part_of_their_s
     assert "Jr close" not in caption("fig07_error_agile", claims)
     for name, number in (("fig10b_rate_error_readings", "10b"), ("fig14_dt_convergence", "14")):
         assert caption(name, []).startswith(f"*Figure {number} (slewbench; no paper counterpart)*")
+
+
+def test_the_report_says_whether_fast_turns_fall_on_error_minima():
+    from benchmark.studies.paper_report import turn_trough_sentence
+
+    row = {"reading": "r", "fast_turns_paper_time": [65.0, 98.0, 140.0],
+           "fast_turn_to_trough": [0.5, 1.0, 12.0], "troughs_paper_time": [65.5, 97.0, 128.0]}
+    text = turn_trough_sentence(row)
+    assert "2 of the 3 fast turns" in text and "65 s, 98 s" in text and "dips" in text
+    row["fast_turn_to_trough"] = [5.0, 6.0, 12.0]
+    assert "No fast turn" in turn_trough_sentence(row)
+
+
+def test_rate_error_study_finds_the_minima_of_the_error():
+    # the trough finder is interval_peaks of -y: a dip between two humps is found
+    t = np.arange(0, 100, 0.1)
+    y = np.exp(-((t - 30) / 8) ** 2) + np.exp(-((t - 70) / 8) ** 2)
+    troughs = [(p, -v) for p, v in ps.interval_peaks(t, -y, 1.0)]
+    assert [round(p) for p, _ in troughs] == [50]

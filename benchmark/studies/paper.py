@@ -112,7 +112,8 @@ def rate_error_study(case, claim_time=120.0, seed=0, draws=6):
     "claim_time": claim_time}``. Per row: the start-up spike (largest |w_hat - w| in the first
     3 sample periods), the largest later peak and every later local peak, on the paper's clock;
     the times of the fastest turns of the body-frame rate direction; the lag between the
-    largest later error peak and the nearest such turn; J_M.
+    largest later error peak and the nearest such turn; the error's local minima (troughs) and,
+    for each fast turn (at least half the fastest), the distance to the nearest trough; J_M.
     """
     variants = reading_cases(case, seed=seed, draws=draws)
     sims = simulate_batch([c for c, _ in variants.values()], "lagrange", histories=True)
@@ -129,7 +130,10 @@ def rate_error_study(case, claim_time=120.0, seed=0, draws=6):
         early = t < 3 * c.sample_period
         i0 = int(np.nanargmax(np.where(early, err, -np.inf)))
         peaks = interval_peaks(t, err, c.sample_period)
+        troughs = [(tt, -v) for tt, v in interval_peaks(t, -err, c.sample_period)]
         turns = interval_peaks(t, turn, c.sample_period)
+        top_turn = max((v for _, v in turns), default=0.0)
+        fast_turns = [tt for tt, v in turns if v >= 0.5 * top_turn]
         late = max(peaks, key=lambda p: p[1]) if peaks else (None, None)
         fastest = max(turns, key=lambda p: p[1]) if turns else (None, None)
         paper = start  # slew time 0 on the paper's clock, in either reading
@@ -146,6 +150,11 @@ def rate_error_study(case, claim_time=120.0, seed=0, draws=6):
             fastest_turn_paper_time=None if fastest[0] is None else fastest[0] + paper,
             turns_paper_time=[round(p + paper, 1) for p, _ in turns],
             turn_lag=lag,
+            troughs_paper_time=[round(p + paper, 1) for p, _ in troughs],
+            fast_turns_paper_time=[round(p + paper, 1) for p in fast_turns],
+            # for each fast turn (at least half the fastest), the nearest error minimum
+            fast_turn_to_trough=[min((abs(p - q) for q, _ in troughs), default=None)
+                                 for p in fast_turns],
             spike_ratio=float(err[i0] / late[1]) if late[1] else None,
         )
         rows.append(row)

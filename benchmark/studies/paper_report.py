@@ -11,7 +11,7 @@ from pathlib import Path
 from ..report.tables import format_markdown
 from .claims import VERDICTS
 
-__all__ = ["report_markdown", "convergence_markdown", "causes_claim"]
+__all__ = ["report_markdown", "convergence_markdown", "causes_claim", "turn_trough_sentence"]
 
 
 def convergence_markdown(conv):
@@ -42,6 +42,35 @@ def _fmt(v, f="{:.6g}"):
     return "-" if v is None else f.format(v)
 
 
+def turn_trough_sentence(row, within=2.0):
+    """Where the fast turns of the rate direction fall on the rate-error curve of one reading.
+
+    Parameters
+    ----------
+    row : dict
+        A row of :func:`benchmark.studies.paper.rate_error_study` (``reading``,
+        ``fast_turns_paper_time``, ``fast_turn_to_trough``, ``troughs_paper_time``).
+    within : float
+        A fast turn "falls on a minimum" when one lies within this many seconds.
+
+    Returns
+    -------
+    str
+    """
+    near = [(p, d) for p, d in zip(row["fast_turns_paper_time"], row["fast_turn_to_trough"])
+            if d is not None]
+    dips = [p for p, d in near if d <= within]
+    text = (f"In {row['reading']}, the fast turns of the rate direction (at least half the "
+            "fastest) are at " + ", ".join(f"{p:g}" for p, _ in near) + " s (paper clock); "
+            "the error's minima are at " + ", ".join(f"{p:g}" for p in row["troughs_paper_time"])
+            + " s. ")
+    if dips:
+        return text + (f"{len(dips)} of the {len(near)} fast turns lie within {within:g} s of a "
+                       f"minimum ({', '.join(f'{p:g} s' for p in dips)}): there the error "
+                       "dips; it does not spike.")
+    return text + f"No fast turn lies within {within:g} s of a minimum."
+
+
 def _rate_study_markdown(study, verdict):
     lines = [f"Case `{study['case']}`, Lagrange law; times on the paper's clock, on which the "
              "slew starts at 10 s in every reading (in the coast readings the body first coasts "
@@ -59,6 +88,10 @@ def _rate_study_markdown(study, verdict):
             f"{r['initial_peak_paper_time']:.1f} | {', '.join(f'{p:g}' for p in r['peaks_paper_time'])}"
             f" | {r['late_peak']:.3e} at {r['late_peak_paper_time']:.1f} | "
             f"{', '.join(f'{p:g}' for p in r['turns_paper_time'])} | {r['turn_lag']:+.1f} |")
+    base = next((r for r in study["rows"] if r["status"] == "ok"
+                 and r.get("fast_turns_paper_time")), None)
+    if base is not None:
+        lines += ["", turn_trough_sentence(base)]
     if verdict is not None:
         lines += ["", f"**Verdict: {verdict['verdict']}.** {verdict['why']}."]
     return "\n".join(lines)
@@ -173,7 +206,8 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures, studie
     if studies.get("rate") is not None:
         lines += ["## Figs 9-10: the rate-error spikes under the readings of the examples' start",
                   "",
-                  _rate_study_markdown(studies["rate"], studies.get("rate_verdict")), ""]
+                  _rate_study_markdown(studies["rate"], None if studies.get("causes")
+                                       else studies.get("rate_verdict")), ""]
     if studies.get("findings"):
         lines += ["## Findings the paper does not state", "",
                   _findings_markdown(studies["findings"], studies.get("torque_breakdown", {})),
