@@ -116,7 +116,7 @@ def test_verdicts_follow_the_numbers():
     assert "keep their verdict" in base
     assert "not an approximation from above" in base
     assert "No: " in base  # gap of 180% to the restricted optimum: not a winding artefact
-    assert "is the whole difference for osculating" in base
+    assert "the target rate is the whole difference" in base
 
     r = fake_result()
     r["physical_body"]["claims"][1]["physical"] = "fails"

@@ -459,21 +459,24 @@ def _md_q2(r):
                    "max angle q_3 to q_2 [deg]", "peak \\|M\\| case 2 [N m]",
                    "peak \\|M\\| case 3", "max \\|M_3 - M_2\\|", "J_M case 2", "J_M case 3"],
                   rows) + [""]
+    torque = max(x["max_torque_diff"] for x in r["rows"].values())
     out.append(
-        f"*Answer.* The commanded path is kinematic: both laws plan the rotation from attitudes "
-        f"(and, for osculating, rates) to the target in time, not from the body, and the torque "
-        f"is whatever the inverse dynamics of that path costs. So the error curves differ by "
-        f"at most {small:.3g} deg ({small / max(lag['max_err_deg'], 1e-300):.2%} of the "
-        f"largest error) while J_M grows by a factor of at least {ratio:.1f}. What remains comes "
-        f"from the data that do depend on the body: wT derived from qT_next differs by "
-        f"{r['wT_diff_deg_s']:.3g} deg/s and q(-dt) by {r['w_minus_dt_diff_deg']:.3g} deg. "
-        + (f"Given case 2's wT, the osculating curve on case 3's body matches case 2's to "
-           f"{r['osculating_same_wT_max_err_diff_deg']:.1e} deg: the target rate, not the "
-           f"gyroscopic torque, is the whole difference for osculating."
-           if kin else
-           f"Given case 2's wT, the osculating curves still differ by "
-           f"{r['osculating_same_wT_max_err_diff_deg']:.3g} deg, so the body enters beyond "
-           f"the target rate."))
+        f"*Answer.* The commanded path is kinematic: it is planned from attitudes, the target "
+        f"and time, and the body only prices it (the torque is the inverse dynamics of the "
+        f"path), so J_M grows by a factor of at least {ratio:.1f} and the torques differ by up "
+        f"to {torque:.3g} N m while the error curves differ by at most {small:.3g} deg "
+        f"({small / max(lag['max_err_deg'], 1e-300):.2%} of the largest error). Lagrange sees "
+        f"the same measurements on both bodies except q(-dt) (apart by "
+        f"{r['w_minus_dt_diff_deg']:.3g} deg), so its curves differ by its tracking error only, "
+        f"{lag['max_err_diff_deg']:.3g} deg. Osculating uses wT, which the case derives from the "
+        f"same qT_next with the body: it differs by {r['wT_diff_deg_s']:.3g} deg/s and moves "
+        f"the osculating curve by {osc['max_err_diff_deg']:.3g} deg; "
+        + (f"given case 2's wT on case 3's body, the two agree to "
+           f"{r['osculating_same_wT_max_err_diff_deg']:.1e} deg, so the target rate is the whole "
+           f"difference and the gyroscopic torque changes nothing of the path." if kin else
+           f"given case 2's wT they still differ by "
+           f"{r['osculating_same_wT_max_err_diff_deg']:.3g} deg, so the body enters beyond the "
+           f"target rate."))
     return out
 
 
