@@ -106,11 +106,13 @@ def _run(cases, optimum=True, laws=LAWS):
     return {c.name: run_case(c, opts) for c in cases}
 
 
-def _err_curve(outcome, law):
+def _err_curve(outcome, law, cut=False):
+    """(t, eigen-angle to the target in deg) of ``law``, over [0, T] when ``cut``."""
     from benchmark.report.figures.common import error_with_coast
 
     t, y = error_with_coast(outcome)[law]
-    return t, y
+    s = t <= (outcome["case"].duration + 1e-9 if cut else np.inf)
+    return t[s], y[s]
 
 
 def _linearity(t, y):
@@ -119,8 +121,9 @@ def _linearity(t, y):
 
 
 def _law_row(entry, law):
-    m = entry["laws"][law]
     from solvers.core.completion import completed
+
+    m = entry["laws"][law]
 
     return {"J_M": m["J_M"], "gap": m.get("gap"), "gap_matched": m.get("gap_matched"),
             "err_T_deg": m["err_T_deg"], "err_T_next_deg": m["err_T_next_deg"],
@@ -153,8 +156,7 @@ def claim_verdicts(outcomes, key="paper-3"):
     sub = {"paper-2": outcomes["paper-2"], "paper-3": outcomes[key]}
     out = [{k: c[k] for k in ("claim", "source", "measured", "verdict")}
            for c in measure_claims(sub, {}) if c["source"] in CLAIM_SOURCES]
-    lin1 = _linearity(*_cut(outcomes["paper-1"]))
-    lin3 = _linearity(*_cut(outcomes[key]))
+    lin1, lin3 = (_linearity(*_err_curve(outcomes[n], "lagrange", True)) for n in ("paper-1", key))
     for c in out:
         if c["claim"].startswith("Cases 2-3"):
             c["measured"] = f"deviation from the chord: case 3 {lin3:.0%}, case 1 {lin1:.1%}"
@@ -165,12 +167,6 @@ def claim_verdicts(outcomes, key="paper-3"):
                 "measured": "lagrange gap_matched " + ("-" if gm is None else f"{gm:+.1%}"),
                 "verdict": "holds" if gm is not None and gm > 0.10 else "fails"})
     return out
-
-
-def _cut(outcome):
-    t, y = _err_curve(outcome, "lagrange")
-    s = t <= outcome["case"].duration + 1e-9
-    return t[s], y[s]
 
 
 def _q1(margin):
@@ -235,22 +231,20 @@ def _q2(outs):
     same = Case.build("paper-3-wT2", c3.inertia, c3.duration, c3.sample_period, c3.q0, c3.w0,
                       c3.qT, wT=c2.wT, allow_unphysical_inertia=True)
     o_same = _run([same], optimum=False, laws=("osculating",))[same.name]
-    (t2, y2), (ts, ys) = _err_curve(o2, "osculating"), _err_curve(o_same, "osculating")
-    s2, ss = t2 <= c2.duration + 1e-9, ts <= c2.duration + 1e-9
+    (t2, y2), (ts, ys) = _err_curve(o2, "osculating", True), _err_curve(o_same, "osculating", True)
     return {"rows": rows,
             "wT_diff_deg_s": float(np.degrees(np.linalg.norm(c3.wT - c2.wT))),
             "w_minus_dt_diff_deg": float(np.degrees(_angle(_q_before(c2), _q_before(c3)))),
             "osculating_same_wT_max_err_diff_deg": float(np.max(np.abs(
-                np.interp(t2[s2], ts[ss], ys[ss]) - y2[s2]))),
+                np.interp(t2, ts, ys) - y2))),
             "osculating_same_wT_J_M": o_same["laws"]["osculating"].J_M}
 
 
 def _q_before(case):
     from solvers.core.dynamics import propagate_torque_free
 
-    q, _ = propagate_torque_free(case.q0, case.w0, case.inertia, case.momentum_bias,
-                                 -case.sample_period)
-    return q
+    return propagate_torque_free(case.q0, case.w0, case.inertia, case.momentum_bias,
+                                 -case.sample_period)[0]
 
 
 def fit_dt(dts, diffs):
@@ -282,12 +276,10 @@ def fit_dt(dts, diffs):
 
 def _windowed(h, edges):
     """Trapezoidal integrals of |M|^2 over consecutive windows of the history grid."""
-    e2 = np.sum(h["M"] ** 2, axis=1)
-    out = []
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        s = (h["t"] >= lo - 1e-9) & (h["t"] <= hi + 1e-9)
-        out.append(float(np.trapezoid(e2[s], h["t"][s])))
-    return out
+    e2, t = np.sum(h["M"] ** 2, axis=1), h["t"]
+    return [float(np.trapezoid(e2[(t >= lo - 1e-9) & (t <= hi + 1e-9)],
+                               t[(t >= lo - 1e-9) & (t <= hi + 1e-9)]))
+            for lo, hi in zip(edges[:-1], edges[1:])]
 
 
 def _q3(dt_values, window):
@@ -369,25 +361,23 @@ def open_questions(options=None, say=print) -> dict:
     from benchmark.io import json_safe
 
     opt = {**DEFAULTS, **(options or {})}
-    seconds, t0 = {}, time.perf_counter()
-    say("open questions 1/4: the physical body near case 3")
-    q1, outs = _q1(opt["margin"])
-    seconds["physical_body"] = time.perf_counter() - t0
-    say("open questions 2/4: the case-2 and case-3 error curves")
-    t1 = time.perf_counter()
-    q2 = _q2(outs)
-    seconds["coincidence"] = time.perf_counter() - t1
-    say("open questions 3/4: J_M of case 3 against dt")
-    t1 = time.perf_counter()
-    q3 = _q3(opt["dt_values"], opt["window"])
-    seconds["dt_crossing"] = time.perf_counter() - t1
-    say("open questions 4/4: the optimum of the laws' winding")
-    t1 = time.perf_counter()
-    q4 = _q4(opt["winding_cases"], outs)
-    seconds["winding"] = time.perf_counter() - t1
+    out, seconds, t0, outs = {"options": opt}, {}, time.perf_counter(), {}
+    steps = (("physical_body", "the physical body near case 3", lambda: _q1(opt["margin"])),
+             ("coincidence", "the case-2 and case-3 error curves", lambda: _q2(outs)),
+             ("dt_crossing", "J_M of case 3 against dt",
+              lambda: _q3(opt["dt_values"], opt["window"])),
+             ("winding", "the optimum of the laws' winding",
+              lambda: _q4(opt["winding_cases"], outs)))
+    for i, (key, text, step) in enumerate(steps):
+        say(f"open questions {i + 1}/4: {text}")
+        t1 = time.perf_counter()
+        out[key] = step()
+        if key == "physical_body":
+            out[key], more = out[key]
+            outs.update(more)
+        seconds[key] = time.perf_counter() - t1
     seconds["total"] = time.perf_counter() - t0
-    return json_safe({"physical_body": q1, "coincidence": q2, "dt_crossing": q3,
-                      "winding": q4, "options": opt, "seconds": seconds})
+    return json_safe({**out, "seconds": seconds})
 
 
 def _g(v, f="{:.6g}"):
@@ -427,6 +417,11 @@ def _md_q1(r):
            f"{r['triangle_slack']:.1f} kg m^2). Target: {r['target']} (qT_next moves by "
            f"{r['qT_next_shift_deg']:.3g} deg; keeping the printed qT_next instead would change "
            f"wT by {r['wT_change_if_qT_next_kept_deg_s']:.3g} deg/s).", ""]
+    from solvers.core.completion import ATTITUDE_TOLERANCE_DEG, RATE_TOLERANCE_DEG_S
+
+    out += [f"A law completes when err T <= {ATTITUDE_TOLERANCE_DEG:g} deg and rate err T <= "
+            f"{RATE_TOLERANCE_DEG_S:g} deg/s "
+            "(`solvers.core.completion`).", ""]
     out += _table(["case", "law", "completion", "J_M or J*", "gap", "gap_matched", "err T [deg]",
                    "err T+dt [deg]", "rate err T [deg/s]"], rows) + [""]
     out += _table(["claim", "where", "published body", "physical body", "measured (physical)"],
@@ -513,7 +508,7 @@ def _md_q3(r):
                f"The first-order term is a near-cancellation of larger O(dt) parts: the law "
                f"spends more on {path} and less in {ends}, where it arrives with a rate error "
                f"proportional to dt ({per_dt.min():.3g}-{per_dt.max():.3g} deg/s per second of "
-               f"dt) instead of matching wT, i.e. it is solving a cheaper terminal problem.")
+               f"dt) instead of matching wT.")
     elif f["a"] > 0 and f["b"] >= 0:
         ans = (f"*Answer.* J_lag approaches J_osc from above (a = {f['a']:+.3g}, b = "
                f"{f['b']:+.3g}); the crossing is not explained by the fit.")
@@ -549,8 +544,8 @@ def _md_q4(r):
     out.append("*Answer.* " + (
         "Largely yes: " if artefact else "No: ")
         + "; ".join(f"on {n} the laws stay {gaps[n]:+.0%} above the optimum of their own "
-                    f"winding; the other winding accounts for {shares[n]:.0%} of the Lagrange "
-                    f"law's excess over the global optimum" for n in r)
+                    f"winding (the other winding accounts for {shares[n]:.0%} of the Lagrange "
+                    f"law's excess over the global optimum)" for n in r)
         + (". The other winding buys most of the gap." if artefact else
            ". The laws are far from optimal even within their own winding; the other winding "
            "adds only part of the gap."))
@@ -572,11 +567,9 @@ def open_questions_markdown(result) -> str:
         wording (verdicts included) is chosen from the numbers.
     """
     s = result.get("seconds", {})
-    lines = ["## Open questions", "",
-             "Four questions a reviewer asked about the reproduction, answered by "
-             "`benchmark.studies.open_questions` "
-             f"({_g(s.get('total'), '{:.0f}')} s)."
-             , ""]
+    lines = ["## Open questions", "", "Four questions a reviewer asked about the reproduction, "
+             f"answered by `benchmark.studies.open_questions` ({_g(s.get('total'), '{:.0f}')} s).",
+             ""]
     for part in (_md_q1(result["physical_body"]), _md_q2(result["coincidence"]),
                  _md_q3(result["dt_crossing"]), _md_q4(result["winding"])):
         lines += part + [""]
