@@ -16,11 +16,11 @@ import pytest
 from benchmark.studies.open_questions import (
     fit_dt,
     open_questions,
-    open_questions_markdown,
     physical_case,
     physical_moments,
     write_open_questions,
 )
+from benchmark.studies.open_questions_report import open_questions_markdown
 from benchmark.cases.casefile import load_case, resolve_case
 from solvers.core.case import satisfies_triangle_inequality
 

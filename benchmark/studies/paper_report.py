@@ -200,7 +200,7 @@ def report_markdown(summary, claims, audits, dt_study, opt_sens, figures, studie
         lines += ["## Figs 9-10: every candidate cause", "", _causes_markdown(studies["causes"]),
                   ""]
     if studies.get("open_questions") is not None:
-        from .open_questions import open_questions_markdown
+        from .open_questions_report import open_questions_markdown
 
         lines += [open_questions_markdown(studies["open_questions"]), ""]
     if studies.get("rate") is not None:

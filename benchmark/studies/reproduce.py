@@ -19,6 +19,10 @@ optimum (:func:`benchmark.run.run_case`) and writes into DIR
 * ``REPORT.md`` -- every quantitative claim of the paper beside our measured value and a
   verdict, the errata and the interpretation choices.
 
+* ``rate_error_causes.{md,csv,json,png}`` -- every candidate cause of the Figs 9-10 picture
+  (:mod:`benchmark.studies.rate_error_causes`), and ``open_questions.{md,json}`` -- a physical
+  body near case 3, the case 2/3 coincidence, the dt crossing, the laws' own winding
+  (:mod:`benchmark.studies.open_questions`); both need all three paper cases;
 * ``dt_convergence.{csv,md}`` -- Lagrange against osculating for dt = 2 ... 0.05 s on every case
   (:func:`benchmark.studies.paper.dt_convergence`); the Figs 9-10 readings study and the further
   findings go into ``summary.json`` and REPORT.md (:mod:`benchmark.studies.paper`).
@@ -191,6 +195,15 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
         causes["paths"] = [str(Path(p).relative_to(out_dir)) for p in causes["paths"]]
         summary["rate_error_causes"] = {k: causes[k] for k in ("verdict", "reading", "changes")}
         studies["causes"] = causes
+
+        from .open_questions import open_questions, write_open_questions
+
+        say("open questions: a physical body near case 3, the case 2/3 coincidence, the dt "
+            "crossing, the laws' own winding ...")
+        answers = open_questions(say=say)
+        write_open_questions(out_dir, answers)
+        summary["open_questions"] = answers
+        studies["open_questions"] = answers
 
     fig_paths = []
     if figures:
