@@ -95,9 +95,33 @@ def test_reproduce_all_replaces_each_part_and_keeps_its_inputs(tmp_path, monkeyp
         assert not (target / "parts").exists()
         for kept in part.keep:
             assert (target / kept).read_text() == "kept\n"
-    assert json.loads((root / "results" / "reproduce-all.json").read_text())["git_commit"] \
-        == "a" * 40
+    record_file = json.loads((root / "results" / "reproduce-all.json").read_text())
+    assert record_file["git_commit"] == "a" * 40 and record_file["complete"]
+    assert [p["name"] for p in record_file["parts"]] == [p.name for p in PARTS]
     assert not (root / "results" / ".staging").exists()
+
+
+def test_runs_of_some_parts_at_one_commit_add_up_in_the_record(tmp_path, monkeypatch):
+    root = _fake_root(tmp_path)
+    commit = {"c": "c" * 40}
+    monkeypatch.setattr(regenerate, "provenance",
+                        lambda: {"version": "0", "git_commit": commit["c"], "versions": {}})
+
+    def run(argv):
+        out = Path(argv[argv.index("--out") + 1])
+        out.mkdir(parents=True, exist_ok=True) if out.suffix != ".json" else out.write_text("{}")
+
+    names = [p.name for p in PARTS]
+    reproduce_all(root=root, parts=names[:2], say=lambda s: None, run=run)
+    record = root / "results" / "reproduce-all.json"
+    assert not json.loads(record.read_text())["complete"]
+    reproduce_all(root=root, parts=names[2:], say=lambda s: None, run=run)
+    data = json.loads(record.read_text())
+    assert data["complete"] and [p["name"] for p in data["parts"]] == names
+    commit["c"] = "d" * 40  # another commit starts the record afresh
+    reproduce_all(root=root, parts=names[:1], say=lambda s: None, run=run)
+    data = json.loads(record.read_text())
+    assert data["git_commit"] == "d" * 40 and [p["name"] for p in data["parts"]] == names[:1]
 
 
 def test_reproduce_all_refuses_a_dirty_tree_and_a_failed_part_leaves_the_committed_one(

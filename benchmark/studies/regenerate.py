@@ -175,8 +175,8 @@ def reproduce_all(root=None, parts=None, allow_dirty=False, say=print, run=_run_
     -------
     dict
         ``{"git_commit", "versions", "parts": [{"name", "target", "seconds", "commands"}],
-        "seconds"}``; when every part ran, also written to ``results/reproduce-all.json``
-        (committed with the results: how long each part took at that commit).
+        "seconds"}``; merged into ``results/reproduce-all.json`` (committed with the results:
+        how long each part took at that commit, ``complete`` once every part has run there).
     """
     root = Path(root or REPO_ROOT)
     prov = provenance()
@@ -195,9 +195,30 @@ def reproduce_all(root=None, parts=None, allow_dirty=False, say=print, run=_run_
     if staging_root.exists() and not any(staging_root.iterdir()):
         staging_root.rmdir()
     record["seconds"] = time.perf_counter() - started
-    if len(chosen) == len(PARTS):  # the record of a whole regeneration is itself a result
-        write_json(root / "results" / "reproduce-all.json", {**prov, **record})
+    _update_record(root / "results" / "reproduce-all.json", prov, record)
     return record
+
+
+def _update_record(path, prov, record):
+    """Merge this run's parts into ``results/reproduce-all.json`` (a result itself).
+
+    Runs of some parts at the same commit add up (parts may run as separate processes, side by
+    side); a run at another commit starts the record afresh.
+    """
+    parts = {}
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, ValueError):
+            old = {}
+        if old.get("git_commit") == prov["git_commit"]:
+            parts = {p["name"]: p for p in old.get("parts", [])}
+    parts.update({p["name"]: p for p in record["parts"]})
+    order = {p.name: i for i, p in enumerate(PARTS)}
+    merged = sorted(parts.values(), key=lambda p: order.get(p["name"], len(order)))
+    write_json(path, {**prov, "parts": merged,
+                      "complete": set(parts) >= set(order),
+                      "seconds": sum(p["seconds"] for p in merged)})
 
 
 def _run_part(part, root, staging_root, record, say, run):
