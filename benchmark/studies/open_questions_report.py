@@ -118,8 +118,8 @@ def _md_q3(r):
     f = r["fit"]
     out = ["### 3. Why the case-3 Lagrange J_M crosses the osculating J_M as dt shrinks", "",
            f"*Question.* Lagrange J_M of case 3 falls below the osculating value "
-           f"{r['J_osculating']:.7g} (at dt = 0.25 s: {r['J_osculating_dt_0.25']:.7g}) as dt "
-           "shrinks. Why?", "",
+           f"{r['J_osculating']:.7g} as dt shrinks (the osculating law does not sample: run "
+           f"at dt = 0.25 s it spends {r['J_osculating_dt_0.25']:.7g}). Why?", "",
            "Lagrange at each dt (qT, wT kept, qT_next recomputed); the windows give "
            "the difference of the trapezoidal integral of \\|M\\|^2 (history grid) from "
            "osculating, whose sum differs from the J_M difference by the last column.", ""]
