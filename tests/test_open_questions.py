@@ -18,9 +18,8 @@ from benchmark.studies.open_questions import (
     open_questions,
     physical_case,
     physical_moments,
-    write_open_questions,
 )
-from benchmark.studies.open_questions_report import open_questions_markdown
+from benchmark.studies.open_questions_report import open_questions_markdown, write_open_questions
 from benchmark.cases.casefile import load_case, resolve_case
 from solvers.core.case import satisfies_triangle_inequality
 

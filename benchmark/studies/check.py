@@ -41,7 +41,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io import REPO_ROOT
-from .regenerate import PARTS, fresh_cache, working_directory
+from .regenerate import PARTS, fresh_cache, run_command, working_directory
 
 __all__ = ["CHECKS", "Check", "Moved", "compare_json", "flatten", "reproduce_check",
            "TOLERANCES", "SKIPPED_KEYS"]
@@ -234,15 +234,7 @@ def compare_json(committed, recomputed, name="", subset=False):
     return moved
 
 
-def _run(argv):
-    from ..cli import main
-
-    code = main(list(argv))
-    if code:
-        raise RuntimeError(f"`slewbench {' '.join(argv)}` exited with status {code}")
-
-
-def reproduce_check(quick=False, parts=None, root=None, say=print, run=_run):
+def reproduce_check(quick=False, parts=None, root=None, say=print, run=run_command):
     """Recompute the committed results (or a quick subset) and compare them with the files.
 
     Parameters

@@ -19,12 +19,11 @@ from those numbers (:func:`open_questions_markdown`).
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DEFAULTS", "physical_moments", "open_questions", "write_open_questions", "fit_dt",
-           "claim_verdicts", "physical_case"]
+__all__ = ["DEFAULTS", "physical_moments", "open_questions", "fit_dt", "claim_verdicts",
+           "physical_case"]
 
 #: Options of :func:`open_questions` (``options`` overrides them key by key).
 DEFAULTS = {"margin": 0.01, "dt_values": (1.0, 0.5, 0.25, 0.2, 0.15, 0.1),
@@ -378,29 +377,3 @@ def open_questions(options=None, say=print) -> dict:
         seconds[key] = time.perf_counter() - t1
     seconds["total"] = time.perf_counter() - t0
     return json_safe({**out, "seconds": seconds})
-
-
-def write_open_questions(out_dir, result) -> dict:
-    """Write ``open_questions.md`` and ``open_questions.json`` into ``out_dir`` atomically.
-
-    Parameters
-    ----------
-    out_dir : str or os.PathLike
-        Directory (created if missing).
-    result : dict
-        What :func:`open_questions` returned.
-
-    Returns
-    -------
-    dict
-        ``{"markdown": Path, "json": Path}``.
-    """
-    from benchmark.io import atomic_write_text, provenance, write_json
-
-    from .open_questions_report import open_questions_markdown
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    md = atomic_write_text(out / "open_questions.md", open_questions_markdown(result) + "\n")
-    js = write_json(out / "open_questions.json", {**provenance(), **result})
-    return {"markdown": md, "json": js}

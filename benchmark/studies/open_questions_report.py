@@ -6,11 +6,13 @@ it (``tests/test_open_questions.py``).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .open_questions import LAWS
 
-__all__ = ["open_questions_markdown"]
+__all__ = ["open_questions_markdown", "write_open_questions"]
 
 
 def _g(v, f="{:.6g}"):
@@ -207,3 +209,27 @@ def open_questions_markdown(result) -> str:
                  _md_q3(result["dt_crossing"]), _md_q4(result["winding"])):
         lines += part + [""]
     return "\n".join(lines)
+
+
+def write_open_questions(out_dir, result) -> dict:
+    """Write ``open_questions.md`` and ``open_questions.json`` into ``out_dir`` atomically.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        Directory (created if missing).
+    result : dict
+        What :func:`open_questions` returned.
+
+    Returns
+    -------
+    dict
+        ``{"markdown": Path, "json": Path}``.
+    """
+    from benchmark.io import atomic_write_text, provenance, write_json
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    md = atomic_write_text(out / "open_questions.md", open_questions_markdown(result) + "\n")
+    js = write_json(out / "open_questions.json", {**provenance(), **result})
+    return {"markdown": md, "json": js}

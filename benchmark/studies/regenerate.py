@@ -20,6 +20,8 @@ import json
 import os
 import re
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -29,7 +31,7 @@ from ..errors import InputError
 from ..io import REPO_ROOT, provenance, write_json
 
 __all__ = ["Part", "PARTS", "part_names", "reproduce_all", "audit_results", "ResultMark",
-           "KEPT_FILES", "fresh_cache", "working_directory"]
+           "KEPT_FILES", "fresh_cache", "working_directory", "run_command"]
 
 
 @dataclass(frozen=True)
@@ -147,15 +149,18 @@ def _select(names):
     return [by_name[n] for n in names]
 
 
-def _run_command(argv):
-    from ..cli import main
+def run_command(argv):
+    """Run one ``slewbench`` command line in its own process (``python -m benchmark``).
 
-    code = main(list(argv))
+    A process per command: each starts from a clean state and returns its memory, and the
+    studies do not import the command line back (no import cycle).
+    """
+    code = subprocess.run([sys.executable, "-m", "benchmark", *argv]).returncode
     if code:
         raise RuntimeError(f"`slewbench {' '.join(argv)}` exited with status {code}")
 
 
-def reproduce_all(root=None, parts=None, allow_dirty=False, say=print, run=_run_command):
+def reproduce_all(root=None, parts=None, allow_dirty=False, say=print, run=run_command):
     """Regenerate the committed results (all parts, or those named) at the current commit.
 
     Parameters

@@ -196,7 +196,8 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
         summary["rate_error_causes"] = {k: causes[k] for k in ("verdict", "reading", "changes")}
         studies["causes"] = causes
 
-        from .open_questions import open_questions, write_open_questions
+        from .open_questions import open_questions
+        from .open_questions_report import write_open_questions
 
         say("open questions: a physical body near case 3, the case 2/3 coincidence, the dt "
             "crossing, the laws' own winding ...")
