@@ -27,7 +27,7 @@ from solvers import __version__
 from solvers.core.jsonsafe import json_safe
 
 __all__ = ["REPO_ROOT", "atomic_write_text", "atomic_write_bytes", "write_json", "write_csv",
-           "provenance", "provenance_comments", "png_metadata", "repo_relative", "library_versions", "json_safe",
+           "provenance", "provenance_comments", "provenance_footer", "png_metadata", "repo_relative", "library_versions", "json_safe",
            "VERSIONED_PACKAGES"]
 
 
@@ -188,3 +188,9 @@ def repo_relative(path) -> str:
         return str(path.relative_to(REPO_ROOT))
     except ValueError:
         return str(path)
+
+
+def provenance_footer(prov=None) -> str:
+    """The provenance line a Markdown result ends with (after a rule), as one italic line."""
+    first, versions = provenance_comments(prov)
+    return f"\n---\n\n*{first}; {versions}*\n"

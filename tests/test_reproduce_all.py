@@ -40,9 +40,17 @@ def test_provenance_records_versions_in_json_and_text_files():
     from benchmark.io import provenance_comments
 
     lines = provenance_comments(prov)
-    text = "\n".join(f"# {line}" for line in lines)
+    text = "\n".join(f"# {line}" for line in lines) + "\ncase,J\n"
     commit, versions = regenerate._text_mark(text)
     assert commit == prov["git_commit"] and versions["numpy"] == prov["versions"]["numpy"]
+    from benchmark.io import provenance_footer
+
+    # Markdown: the footer is the file's provenance, not other provenance text it quotes
+    md = ("# T\n\nJ* solved by slewbench 0.1.0 git " + "e" * 40 + ".\n"
+          + provenance_footer(prov))
+    commit, versions = regenerate._text_mark(md, markdown=True)
+    assert commit == prov["git_commit"] and versions == prov["versions"]
+    assert regenerate._text_mark("# T\n", markdown=True) == (None, None)
 
 
 # ---------------------------------------------------------------------------------------------

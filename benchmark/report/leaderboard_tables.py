@@ -161,7 +161,8 @@ def grouped_rows(board, cells):
 
 
 def write_board(out, stem, board, markdown, columns, table, comments):
-    """Write ``stem``.csv, ``stem``.json and ``stem``.md under ``out`` (atomically).
+    """Write ``stem``.csv, ``stem``.json and ``stem``.md under ``out`` (atomically); the
+    Markdown ends with the board's provenance (:func:`benchmark.io.provenance_footer`).
 
     Parameters
     ----------
@@ -182,9 +183,9 @@ def write_board(out, stem, board, markdown, columns, table, comments):
     -------
     None
     """
-    from ..io import atomic_write_text, write_csv, write_json
+    from ..io import atomic_write_text, provenance_footer, write_csv, write_json
 
     out = Path(out)
     write_csv(out / f"{stem}.csv", columns, table, comments)
     write_json(out / f"{stem}.json", board)
-    atomic_write_text(out / f"{stem}.md", markdown)
+    atomic_write_text(out / f"{stem}.md", markdown + provenance_footer(board))

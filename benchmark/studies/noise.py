@@ -41,7 +41,8 @@ from solvers.core.attitude import quat_conjugate, quat_multiply, rotvec_from_qua
 from solvers.core.gap import cost_floor, relative_gap
 
 from ..errors import InputError
-from ..io import atomic_write_text, provenance, provenance_comments, write_csv, write_json
+from ..io import (atomic_write_text, provenance, provenance_comments, provenance_footer,
+                  write_csv, write_json)
 
 __all__ = ["NOISE_LAWS", "NOISE_METRICS", "summarize", "terminal_deviation", "run_noise_study",
            "exact_matched_J", "write_noise_study", "noise_markdown", "noise_figure",
@@ -280,7 +281,7 @@ def write_noise_study(study, out_dir, figure=True):
                f"base case {study['base_case']} sha256 {study['base_case_sha256']}",
                f"draws {study['draws']} seeds {study['seeds'][0]}..{study['seeds'][1]}",
                f"gap_matched {study['matched_method']}"])
-    atomic_write_text(stem.with_suffix(".md"), noise_markdown(study))
+    atomic_write_text(stem.with_suffix(".md"), noise_markdown(study) + provenance_footer(study))
     if figure:
         _save_figure(study, stem.with_suffix(".png"))
     return write_json(stem.with_suffix(".json"), study)

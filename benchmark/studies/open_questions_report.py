@@ -219,17 +219,19 @@ def write_open_questions(out_dir, result) -> dict:
     out_dir : str or os.PathLike
         Directory (created if missing).
     result : dict
-        What :func:`open_questions` returned.
+        What :func:`benchmark.studies.open_questions.open_questions` returned.
 
     Returns
     -------
     dict
         ``{"markdown": Path, "json": Path}``.
     """
-    from benchmark.io import atomic_write_text, provenance, write_json
+    from ..io import atomic_write_text, provenance, provenance_footer, write_json
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    md = atomic_write_text(out / "open_questions.md", open_questions_markdown(result) + "\n")
-    js = write_json(out / "open_questions.json", {**provenance(), **result})
+    prov = provenance()
+    md = atomic_write_text(out / "open_questions.md",
+                           open_questions_markdown(result) + "\n" + provenance_footer(prov))
+    js = write_json(out / "open_questions.json", {**prov, **result})
     return {"markdown": md, "json": js}

@@ -460,7 +460,8 @@ def write_causes(cases, out_dir):
         ``verdict``, ``changes``, ``reading`` and the paths written.
     """
     from ..report.figures.common import save_png
-    from ..io import atomic_write_text, provenance, provenance_comments, write_csv, write_json
+    from ..io import (atomic_write_text, provenance, provenance_comments, provenance_footer,
+                      write_csv, write_json)
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -485,7 +486,8 @@ def write_causes(cases, out_dir):
                     + [turns.get(DIRECTIONS[0][0], {}).get("nearest_time"), r["score"]])
     paths = [
         atomic_write_text(out / "rate_error_causes.md",
-                          causes_markdown(study, verdict, changes, reading)),
+                          causes_markdown(study, verdict, changes, reading)
+                          + provenance_footer(prov)),
         write_csv(out / "rate_error_causes.csv", header, rows,
                   comments=[*provenance_comments(prov),
                             "Figs 9-10 candidate causes (benchmark.studies.rate_error_causes)"]),

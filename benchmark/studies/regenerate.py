@@ -294,19 +294,30 @@ class ResultMark:
         return None
 
 
-_COMMIT_LINE = re.compile(r"slewbench \S+,? git ([0-9a-f]{7,40}(?:-dirty)?|unknown)")
-_VERSIONS_LINE = re.compile(r"versions: (.+)")
+_SHA = r"([0-9a-f]{7,40}(?:-dirty)?|unknown)"
+# CSV and LaTeX: the comment lines at the top; Markdown: the italic footer line at the end
+# (:func:`benchmark.io.provenance_footer`). Other "slewbench ... git ..." text in a file (the
+# frozen library's own provenance, say) is not the file's provenance.
+_COMMENT_COMMIT = re.compile(r"^[#%] slewbench \S+ git " + _SHA + r"$", re.M)
+_COMMENT_VERSIONS = re.compile(r"^[#%] versions: (.+)$", re.M)
+_FOOTER = re.compile(r"^\*slewbench \S+ git " + _SHA + r"; versions: ([^*\n]+)\*$", re.M)
 
 
-def _text_mark(text):
-    commits = _COMMIT_LINE.findall(text)
-    found = _VERSIONS_LINE.search(text)
-    versions = None
-    if found:
-        versions = dict(item.strip().split(" ", 1) for item in found.group(1).split(", ")
-                        if " " in item.strip())
-    return (commits[0] if len(set(commits)) == 1 else
-            ("several: " + ",".join(sorted(set(commits))) if commits else None)), versions
+def _parse_versions(text):
+    return dict(item.strip().split(" ", 1) for item in text.split(", ") if " " in item.strip())
+
+
+def _text_mark(text, markdown=False):
+    if markdown:
+        found = _FOOTER.findall(text)
+        if not found:
+            return None, None
+        commit, versions = found[-1]
+        return commit, _parse_versions(versions)
+    commit = _COMMENT_COMMIT.search(text)
+    versions = _COMMENT_VERSIONS.search(text)
+    return (commit.group(1) if commit else None,
+            _parse_versions(versions.group(1)) if versions else None)
 
 
 def _json_mark(data):
@@ -326,6 +337,17 @@ def _png_mark(path):
     return commit, versions
 
 
+def _git_ignored(folder, files):
+    """The files git ignores (a leaderboard's sweep/ folder, say): not committed results."""
+    try:
+        out = subprocess.run(["git", "-C", str(folder), "check-ignore", "--stdin"],
+                             input="\n".join(str(f) for f in files), capture_output=True,
+                             text=True, timeout=60)
+    except (OSError, subprocess.SubprocessError):
+        return set()
+    return {Path(line) for line in out.stdout.splitlines() if line}
+
+
 def audit_results(results_dir=None):
     """The provenance mark of every committed result file under ``results_dir``.
 
@@ -333,23 +355,27 @@ def audit_results(results_dir=None):
     -------
     list of ResultMark
         One per file (JSON: ``git_commit``/``versions`` at the top or under ``provenance``;
-        CSV and Markdown: the ``slewbench <v> git <commit>`` and ``versions:`` lines; PNG: the
+        CSV and LaTeX: the ``slewbench <v> git <commit>`` and ``versions:`` comment lines;
+        Markdown: the italic provenance footer; PNG: the
         ``slewbench-git`` and ``slewbench-versions`` text chunks), except :data:`KEPT_FILES`
-        and files not tracked as results (dot-files, resumable ``parts/``).
+        and files that are not committed results (dot-files, resumable ``parts/``, files
+        git ignores).
     """
     results_dir = Path(results_dir or REPO_ROOT / "results")
     kept = {str(Path(k).relative_to("results")) for k in KEPT_FILES}
+    files = [p for p in sorted(results_dir.rglob("*")) if p.is_file()]
+    ignored = _git_ignored(results_dir, files)
     marks = []
-    for path in sorted(results_dir.rglob("*")):
+    for path in files:
         rel = path.relative_to(results_dir)
-        if (not path.is_file() or str(rel) in kept
+        if (str(rel) in kept or path in ignored
                 or any(p.startswith(".") or p == "parts" for p in rel.parts)):
             continue
         suffix = path.suffix.lower()
         if suffix == ".json":
             commit, versions = _json_mark(json.loads(path.read_text()))
         elif suffix in (".csv", ".md", ".tex"):
-            commit, versions = _text_mark(path.read_text())
+            commit, versions = _text_mark(path.read_text(), markdown=suffix == ".md")
         elif suffix == ".png":
             commit, versions = _png_mark(path)
         else:

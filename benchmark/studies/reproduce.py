@@ -41,8 +41,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import (atomic_write_text, json_safe, provenance, provenance_comments, write_csv,
-                  write_json)
+from ..io import (atomic_write_text, json_safe, provenance, provenance_comments,
+                  provenance_footer, write_csv, write_json)
 from ..report.tables import format_markdown
 from .claims import measure_claims
 from .paper_report import causes_claim, convergence_markdown, report_markdown
@@ -137,7 +137,7 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     md = ["| lambda | S_r(k\\|k) | S_p(k\\|N) | S_r(k\\|N) |", "|---:|---:|---:|---:|"]
     md += [f"| {r['lambda']:.2f} | {r['S_r_kk']:.4f} | {r['S_p_kN']:.4f} | {r['S_r_kN']:.4f} |"
            for r in srows]
-    atomic_write_text(out_dir / "sensitivity_lambda.md", "\n".join(md) + "\n")
+    atomic_write_text(out_dir / "sensitivity_lambda.md", "\n".join(md) + "\n" + provenance_footer(prov))
     summary["sensitivity_lambda"] = srows
 
     study = None
@@ -167,7 +167,8 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
                   [*provenance_comments(prov),
                    "largest difference over [0, T] from the osculating law; attitude deg, rate "
                    "deg/s, torque N m, J_M N^2 m^2 s"])
-        atomic_write_text(out_dir / "dt_convergence.md", convergence_markdown(conv) + "\n")
+        atomic_write_text(out_dir / "dt_convergence.md",
+                          convergence_markdown(conv) + "\n" + provenance_footer(prov))
 
     opt_md = None
     if optimum_sensitivity and options.optimum is not None and "paper-1" in outcomes:
@@ -182,7 +183,8 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
 
             opt_md = _osmd(sens)
             write_json(out_dir / "optimum_sensitivity.json", {**prov, "paper-1": sens})
-            atomic_write_text(out_dir / "optimum_sensitivity.md", opt_md + "\n")
+            atomic_write_text(out_dir / "optimum_sensitivity.md",
+                              opt_md + "\n" + provenance_footer(prov))
         except ImportError:
             pass
 
@@ -220,8 +222,9 @@ def reproduce(out_dir, options, cases=PAPER_CASES, pdf=True, dpi=110, dt_study=T
     summary["claims"] = claims
     summary["seconds"] = time.perf_counter() - started
 
-    atomic_write_text(out_dir / "table.md", format_markdown(summary))
-    atomic_write_text(out_dir / "table.tex", "% requires \\usepackage{booktabs}\n"
+    atomic_write_text(out_dir / "table.md", format_markdown(summary) + provenance_footer(prov))
+    atomic_write_text(out_dir / "table.tex", "".join(f"% {c}\n" for c in provenance_comments(prov))
+                      + "% requires \\usepackage{booktabs}\n"
                       + format_latex(summary))
     header, rows = table_csv_rows(summary)
     write_csv(out_dir / "table.csv", header, rows,

@@ -72,7 +72,8 @@ from solvers.core.case import CaseError, asymmetric_inertia, satisfies_triangle_
 from solvers.core.names import unknown_name_message
 
 from ..errors import InputError
-from ..io import atomic_write_text, provenance, provenance_comments, write_csv, write_json
+from ..io import (atomic_write_text, provenance, provenance_comments, provenance_footer,
+                  write_csv, write_json)
 
 __all__ = ["PARAMS", "vary_case", "run_study", "write_study", "add_parser"]
 
@@ -349,7 +350,7 @@ def write_study(study, out_dir) -> Path:
     write_csv(out_dir / f"{stem}.csv", keys, rows,
               [*provenance_comments(study),
                f"base case {study['base_case']} sha256 {study['base_case_sha256']}"])
-    atomic_write_text(out_dir / f"{stem}.md", study_markdown(study))
+    atomic_write_text(out_dir / f"{stem}.md", study_markdown(study) + provenance_footer(study))
     if study["param"] in TORQUE_PARAMS:
         from ..report.figures import write_torque_limit_figure
 

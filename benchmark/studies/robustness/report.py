@@ -156,7 +156,8 @@ def write_robustness(study, out_dir, figure=True):
     """Write robustness.md, .csv, .json, robustness_draws.json and a figure per case
     (atomically); returns the path of robustness.json."""
     from ...report.figures import save_png
-    from ...io import atomic_write_text, json_safe, provenance_comments, write_csv, write_json
+    from ...io import (atomic_write_text, json_safe, provenance_comments, provenance_footer,
+                       write_csv, write_json)
 
     out = Path(out_dir)
     study["figures"] = {}
@@ -185,12 +186,13 @@ def write_robustness(study, out_dir, figure=True):
                 f"draws {study['draws']} seed {study['seed']}",
                 f"statistics: {study['statistics']}; gaps as fractions"]
     write_csv(out / "robustness.csv", columns, table, comments)
-    atomic_write_text(out / "robustness.md", robustness_markdown(study))
+    atomic_write_text(out / "robustness.md", robustness_markdown(study) + provenance_footer(study))
     # every draw's metrics and perturbation, compact (a few MB indented)
     per_draw = {k: study[k] for k in _PER_DRAW}
     atomic_write_text(out / "robustness_draws.json",
                       json.dumps(json_safe({**{k: study[k] for k in ("version", "git_commit",
-                                                                    "draws", "seed")},
+                                                                    "versions", "draws",
+                                                                    "seed")},
                                             **per_draw}), separators=(",", ":")) + "\n")
     summary = {k: v for k, v in study.items() if k not in _PER_DRAW}
     summary["per_draw_file"] = "robustness_draws.json"
