@@ -66,7 +66,8 @@ _NOISE = ("sensitivity", "{case}", "--param", "noise_arcsec", "--values", "0,1,3
 #: Every committed result, in the order ``--all`` regenerates them (cheap parts first).
 PARTS = (
     Part("paper", "results/paper", (("reproduce", "--out", "{out}", "--no-pdf"),),
-         "the paper's figures, tables, claims and REPORT.md (paper-1..3)"),
+         "the paper's figures, tables, claims and REPORT.md (paper-1..3)",
+         keep=(".gitignore",)),
     Part("noise", "results/noise",
          tuple(tuple(a.replace("{case}", c) for a in _NOISE) for c in ("paper-1", "paper-3")),
          "attitude noise on paper-1 and paper-3, 200 draws per level"),
