@@ -22,11 +22,14 @@ round-off differs:
 quantity (last key)                            rel       abs
 ============================================  ========  =========
 terminal errors (``err_*``, ``*_err_*``)       1e-4      1e-7
-anything else numeric (J*, J_M, gaps, ...)     1e-6      1e-9
+gaps (``gap*``, ``excess*``)                   1e-6      1e-6
+anything else numeric (J*, J_M, ...)           1e-6      1e-9
 ============================================  ========  =========
 
 Terminal errors get more room because many are at round-off level (1e-13 deg) or the
-difference of two nearly equal attitudes, so their relative change means nothing. Booleans
+difference of two nearly equal attitudes, so their relative change means nothing. A gap is
+``(J_M - J*)/J*``, so its absolute error is the relative error of J*, which for an optimum
+under a torque bound is of order 1e-7 between runs (the bound's interior-point tolerance). Booleans
 (completion) and the text of strings (status, verdicts) must match exactly.
 """
 
@@ -48,6 +51,8 @@ __all__ = ["CHECKS", "Check", "Moved", "compare_json", "flatten", "reproduce_che
 
 #: (regex on the last key, rel, abs): the first that matches applies.
 TOLERANCES = ((re.compile(r"(^|_)err(_|$)"), 1e-4, 1e-7),
+              # a gap is (J_M - J*)/J*: its absolute error is J*'s relative error
+              (re.compile(r"^(gap|excess)"), 1e-6, 1e-6),
               (re.compile(r".*"), 1e-6, 1e-9))
 
 #: Keys whose values are not reproducible quantities (timing, provenance, paths, machine).
