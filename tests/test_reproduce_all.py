@@ -202,7 +202,7 @@ def test_check_compares_records_by_identity_and_skips_provenance():
     ("claims.0.measured", "J_M 9.7826 (gap +0.49 %)", True),
     ("claims.0.measured", "J_M 9.6826 (gap +0.49 %) fails", True),
     ("draws.gap.2", 0.31, True),
-    ("draws.gap.2", 0.3 + 5e-8, False),          # a gap errs by J*'s relative error
+    ("draws.gap.2", 0.3 + 1e-7, False),          # a gap errs by J*'s relative error
 ])
 def test_check_flags_a_planted_change_by_its_tolerance(path, value, beyond):
     moved = compare_json(COMMITTED, _recomputed(**{path: value}))
