@@ -27,7 +27,7 @@ from solvers import __version__
 from solvers.core.jsonsafe import json_safe
 
 __all__ = ["REPO_ROOT", "atomic_write_text", "atomic_write_bytes", "write_json", "write_csv",
-           "provenance", "provenance_comments", "provenance_footer", "png_metadata", "repo_relative", "library_versions", "json_safe",
+           "provenance", "provenance_comments", "provenance_footer", "git_commit", "png_metadata", "repo_relative", "library_versions", "json_safe",
            "VERSIONED_PACKAGES"]
 
 
@@ -89,9 +89,14 @@ def _fmt(value):
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
-@lru_cache(maxsize=1)
-def _git_commit() -> str:
-    root = REPO_ROOT
+def git_commit(root=None) -> str:
+    """The commit checked out at ``root`` (default: this repository), ``-dirty`` if changed.
+
+    A tree is dirty when a tracked file outside ``results/`` differs from the commit: what is
+    under ``results/`` is output, and regenerating the committed results rewrites it (the
+    code that runs is still the commit's). ``"unknown"`` outside a git checkout.
+    """
+    root = Path(root or REPO_ROOT)
     try:
         out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
                              text=True, timeout=10)
@@ -99,11 +104,16 @@ def _git_commit() -> str:
             return "unknown"
         commit = out.stdout.strip()
         dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               timeout=10)
+                                "--untracked-files=no", "--", ".", ":(exclude)results"],
+                               capture_output=True, text=True, timeout=10)
         return commit + ("-dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+@lru_cache(maxsize=1)
+def _git_commit() -> str:
+    return git_commit(REPO_ROOT)
 
 
 #: The packages whose versions every result file records (distribution names).

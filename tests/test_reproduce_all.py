@@ -236,3 +236,27 @@ def test_check_reports_and_exits_nonzero_when_a_committed_number_moved(tmp_path)
                              run=run)
     assert report["beyond"] == 1 and report["compared"] == 3  # law, value, J_M
     assert any(line.startswith("MOVED") and "J_M" in line and "10.5" in line for line in lines)
+
+
+def test_a_tree_is_dirty_only_when_code_changed_not_results(tmp_path):
+    from benchmark.io import git_commit
+
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    git("init", "-q")
+    git("config", "user.email", "t@example.org")
+    git("config", "user.name", "t")
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "r.json").write_text("{}")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", "-A")
+    git("commit", "-q", "-m", "c")
+    head = git_commit(tmp_path)
+    assert len(head) == 40 and not head.endswith("-dirty")
+    # regenerating the committed results rewrites results/: still the commit's code
+    (tmp_path / "results" / "r.json").write_text('{"new": 1}')
+    assert git_commit(tmp_path) == head
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_commit(tmp_path) == head + "-dirty"
+    assert git_commit(tmp_path / "nope") == "unknown"
