@@ -239,7 +239,11 @@ def compare_json(committed, recomputed, name="", subset=False):
     return moved
 
 
-def reproduce_check(quick=False, parts=None, root=None, say=print, run=run_command):
+def _run_quietly(argv):
+    run_command(argv, quiet=True)
+
+
+def reproduce_check(quick=False, parts=None, root=None, say=print, run=_run_quietly):
     """Recompute the committed results (or a quick subset) and compare them with the files.
 
     Parameters
@@ -253,7 +257,8 @@ def reproduce_check(quick=False, parts=None, root=None, say=print, run=run_comma
     say : callable
         One line per moved quantity and per part.
     run : callable
-        Runs one ``slewbench`` command line.
+        Runs one ``slewbench`` command line (default: in its own process, its output shown
+        only if it fails, so that what is printed is what moved).
 
     Returns
     -------

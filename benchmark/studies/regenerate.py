@@ -150,15 +150,19 @@ def _select(names):
     return [by_name[n] for n in names]
 
 
-def run_command(argv):
+def run_command(argv, quiet=False):
     """Run one ``slewbench`` command line in its own process (``python -m benchmark``).
 
     A process per command: each starts from a clean state and returns its memory, and the
-    studies do not import the command line back (no import cycle).
+    studies do not import the command line back (no import cycle). ``quiet``: the command's
+    output is kept back and shown (its last lines) only if it fails.
     """
-    code = subprocess.run([sys.executable, "-m", "benchmark", *argv]).returncode
-    if code:
-        raise RuntimeError(f"`slewbench {' '.join(argv)}` exited with status {code}")
+    out = subprocess.run([sys.executable, "-m", "benchmark", *argv], text=True,
+                         capture_output=quiet)
+    if out.returncode:
+        tail = "\n".join(((out.stdout or "") + (out.stderr or "")).splitlines()[-20:])
+        raise RuntimeError(f"`slewbench {' '.join(argv)}` exited with status "
+                           f"{out.returncode}" + (f":\n{tail}" if tail else ""))
 
 
 def reproduce_all(root=None, parts=None, allow_dirty=False, say=print, run=run_command):
