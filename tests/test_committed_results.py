@@ -1,5 +1,6 @@
-"""The committed results: constraints.txt pins the versions they record, and
-`reproduce --check --quick` recomputes them within tolerance (the full check under -m slow).
+"""The committed results: they all name one clean commit of this history, constraints.txt pins
+the versions they record, and `reproduce --check --quick` recomputes them within tolerance (the
+full check under -m slow).
 """
 
 import json
